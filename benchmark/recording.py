@@ -29,6 +29,7 @@ from benchmark.problems.suites import get_problem
 from benchmark.providers.retry import RetryPolicy
 from benchmark.runs.config import RunConfig
 from benchmark.runs.rundir import RunDir, dumps, read_json, run_document, select_problems
+from benchmark.text import clip
 
 RUN_ID = re.compile(r"^[a-z0-9][a-z0-9._-]{0,99}$")
 
@@ -374,6 +375,12 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
     if stopped or len(summaries) < len(jobs_list):
         return write("incomplete")
     ordered = [summaries[(j.problem_id, j.trial)] for j in jobs_list]
+    if all(e["outcome"] == "error" for e in ordered):
+        # Nothing was measured: the run stays incomplete (never sealed), so `--resume` records
+        # the episodes again once the cause is fixed, and verify and the site refuse it.
+        doc = write("incomplete")
+        out_dir.write_run(doc)
+        return doc
     results = aggregate(ordered)
     doc = write("complete", results)
     out_dir.write_run(doc)
@@ -384,31 +391,86 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
 
 
 # --- replay ------------------------------------------------------------------------------------
+# A version string as packaging writes it; anything else in a submitted manifest is refused
+# rather than echoed into a `pip install` line.
+_VERSION_TEXT = re.compile(r"^[0-9][0-9A-Za-z.+!_-]{0,63}$")
+
+
 def check_versions(doc: dict[str, Any], where: Path) -> None:
-    """Refuse (exit 1) to replay where the installed versions could change a request."""
+    """Refuse (exit 1) to replay where the installed versions could change a request.
+
+    Compared: `benchmark_version`, the template hash, and the packages of
+    `manifest.request_affecting` for the run's provider (its SDK plus the shared ones). A
+    package that is not installed is reported as missing, with the extra that brings it.
+    """
     from benchmark.prompts.render import template_hash
-    from benchmark.runs.manifest import REQUEST_AFFECTING, package_versions
+    from benchmark.providers.registry import HTTP_PROVIDERS, split_name
+    from benchmark.runs.manifest import package_versions, request_affecting
 
     m = doc["manifest"]
     if m.get("benchmark_version") != BENCHMARK_VERSION or m.get("template_hash") != template_hash():
         raise ReplayMismatch(
-            f"{where}: recorded with benchmark_version {m.get('benchmark_version')} "
-            f"(hintbench {m.get('hintbench_version')}, commit {m.get('git_commit')}); this is "
-            f"benchmark_version {BENCHMARK_VERSION} (hintbench {__version__}) with other prompt "
-            "templates: install the hintbench that recorded it, or re-record the run"
+            f"{where}: recorded with benchmark_version {clip(m.get('benchmark_version'))} "
+            f"(hintbench {clip(m.get('hintbench_version'))}, commit {clip(m.get('git_commit'))}); "
+            f"this is benchmark_version {BENCHMARK_VERSION} (hintbench {__version__}) with other "
+            "prompt templates: install the hintbench that recorded it, or re-record the run"
         )
-    installed = package_versions()
-    missing = [name for name in REQUEST_AFFECTING if name not in (m.get("packages") or {})]
-    if missing:
+    provider = split_name(doc["config"]["model"])[0]
+    names = request_affecting(provider)
+    recorded = m.get("packages")
+    if not isinstance(recorded, dict):
+        raise ReplayMismatch(f"{where}: manifest.packages must be an object of versions")
+    absent = [name for name in names if name not in recorded]
+    if absent:
         raise ReplayMismatch(f"{where}: the manifest does not record the version of "
-                             f"{', '.join(missing)}")
-    wrong = [f"{name}=={m['packages'][name]}" for name in REQUEST_AFFECTING
-             if m.get("packages", {}).get(name) and m["packages"][name] != installed.get(name)]
+                             f"{', '.join(absent)}")
+    for name in names:
+        value = recorded[name]
+        if value is not None and not (isinstance(value, str) and _VERSION_TEXT.match(value)):
+            raise ReplayMismatch(f"{where}: manifest.packages.{name} is not a version "
+                                 f"({clip(value)})")
+    installed = package_versions()
+    missing = [name for name in names if recorded[name] and installed.get(name) is None]
+    if missing:
+        extra = HTTP_PROVIDERS.get(provider, ("", "", None))[2]
+        how = (f"pip install -c constraints.txt 'hintbench[{extra}]'"
+               if extra and missing == [request_affecting(provider)[0]]
+               else "pip install " + " ".join(f"{n}=={recorded[n]}" for n in missing))
+        raise ReplayMismatch(
+            f"{where}: {', '.join(missing)} {'is' if len(missing) == 1 else 'are'} not installed, "
+            f"and this {provider} run was recorded with "
+            f"{', '.join(f'{n} {recorded[n]}' for n in missing)}: {how}")
+    wrong = [f"{name}=={recorded[name]}" for name in names
+             if recorded[name] and recorded[name] != installed.get(name)]
     if wrong:
         raise ReplayMismatch(
-            f"{where}: recorded with other package versions that can change a request: "
+            f"{where}: recorded with other versions of packages that can change its requests: "
             f"pip install {' '.join(wrong)}"
         )
+
+
+def unfinished_note(folder: Path) -> str | None:
+    """Why a recorded run is not ready to replay (status not complete), or None when it is (or
+    when run.json cannot be read: the replay then says what is wrong with it)."""
+    from benchmark.verify import MAX_FILE_BYTES
+
+    path = folder / "run.json"
+    try:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            return None
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        status, episodes = doc["status"], doc["episodes"]
+        if status == "complete":
+            return None
+        total = len(run_jobs(folder, doc))
+    except Exception:  # noqa: BLE001 - a malformed run.json is the replay's to explain
+        return None
+    errors = sum(1 for e in episodes if isinstance(e, dict) and e.get("outcome") == "error")
+    what = f"{len(episodes)} of {total} episodes recorded"
+    if errors:
+        what += f", {errors} ended in a provider error"
+    return (f"an unfinished recording ({what}); continue it with the same `hintbench record` "
+            "command and --resume")
 
 
 def replay_run(folder: Path, *, out: Path | None, jobs: int = 1,
@@ -457,12 +519,15 @@ def _replay_run(folder: Path, *, out: Path | None, jobs: int,
     if not run_json.is_file():
         raise BadInputError(f"{folder} is not a recorded run (no run.json)")
     doc = read_json(run_json)
+    if isinstance(doc, dict) and doc.get("kind") == "hintbench-run" and "recording" not in doc:
+        raise BadInputError(f"{folder} is a run directory written by `hintbench run` (or a "
+                            "replay), not a recorded run: only runs made with `hintbench "
+                            "record` can be replayed")
     if not isinstance(doc, dict) or doc.get("kind") != "hintbench-run" \
             or not isinstance(doc.get("recording"), dict):
         raise BadInputError(f"{run_json} is not a recorded hintbench run")
     if doc.get("status") != "complete":
-        raise BadInputError(f"{folder} is an unfinished recording; resume it with "
-                            "`hintbench record ... --resume` first")
+        raise BadInputError(f"{folder}: {unfinished_note(folder) or 'an unfinished recording'}")
     check_versions(doc, folder)
     config = RunConfig.from_json(doc["config"])
     from benchmark.providers.registry import require_sdk, split_name

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmark import BENCHMARK_VERSION, __version__
-from benchmark.errors import CheckFailedError, HintbenchError
+from benchmark.errors import BadInputError, CheckFailedError, HintbenchError
 from benchmark.fileio import write_text_atomic
 from benchmark.sealing import FILES_JSON, UNLISTED, VERIFICATION_JSON, run_files, sha256_file
 
@@ -261,12 +261,29 @@ def check_problems(folder: Path, doc: dict[str, Any]) -> None:
             _fail(folder.name, f"problems/{pid}.json holds problem {problem.id!r}")
 
 
+def is_local_run_dir(folder: Path) -> bool:
+    """A `hintbench run`/`replay` run directory: a run.json without a `recording` section."""
+    path = folder / "run.json"
+    try:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            return False
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and doc.get("kind") == "hintbench-run" \
+        and "recording" not in doc
+
+
 def verify_run(folder: Path, *, jobs: int = 1, out: Path | None = None) -> dict[str, Any]:
     """Verify one recorded run; on success write verification.json and return it (+ warnings).
 
     A submission is untrusted: whatever a crafted file makes go wrong is a refusal with a
     one-line reason (exit 1), never a traceback.
     """
+    if is_local_run_dir(folder):  # bad input (exit 2), not a failed verification
+        raise BadInputError(f"{folder} is a run directory written by `hintbench run` (or a "
+                            "replay), not a recorded run: only runs made with `hintbench "
+                            "record` hold the cassettes that verify checks")
     try:
         return _verify_run(folder, jobs=jobs, out=out)
     except HintbenchError as exc:

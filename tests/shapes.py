@@ -96,7 +96,7 @@ def make_problem(obstacles: Iterable[Vertices] = (), **kwargs: Any) -> Problem:
 
 def make_path(*points: tuple[Literal, Literal]) -> tuple[Point, ...]:
     """A path through `parse_path` (bounded, exact): make_path(("0.5", 0), (1, "2.25"))."""
-    return parse_path([[str(x), str(y)] for x, y in points])
+    return parse_path([[str(x), str(y)] for x, y in points], allow_strings=True)
 
 
 # The problem most semantics tests use: start [0,1]^2, goal [4,5]^2, one obstacle [2,3]^2 and

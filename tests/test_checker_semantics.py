@@ -238,7 +238,13 @@ def test_verdict_json_writes_p_over_q_for_non_terminating_witnesses():
     [[Fraction(1, 3), 0]],  # an exact Fraction from code is taken as it is
 ])
 def test_path_input_within_the_bounds_is_accepted(raw):
-    assert len(parse_path(raw)) == 1
+    assert len(parse_path(raw, allow_strings=True)) == 1
+
+
+@pytest.mark.parametrize("raw", ['[["4.5", 1]]', '[[4.5, "1"]]', [["4.5", "1"]]])
+def test_quoted_numbers_in_a_users_path_are_refused(raw):
+    with pytest.raises(PathError, match="is a string; write numbers without quotes"):
+        parse_path(raw)
 
 
 @pytest.mark.parametrize(("raw", "message"), [
@@ -259,7 +265,7 @@ def test_path_input_within_the_bounds_is_accepted(raw):
 ])
 def test_path_input_outside_the_bounds_raises_path_error(raw, message):
     with pytest.raises(PathError, match=message):
-        parse_path(raw)
+        parse_path(raw, allow_strings=True)
 
 
 def test_path_text_is_parsed_exactly():

@@ -99,7 +99,7 @@ def test_contact_points_lie_in_their_obstacle(problem_id):
     xs = [v[0] for v in p.workspace.vertices]
     ys = [v[1] for v in p.workspace.vertices]
     lo_x, hi_x, lo_y, hi_y = (format_decimal(v) for v in (min(xs), max(xs), min(ys), max(ys)))
-    path = parse_path([[lo_x, lo_y], [hi_x, hi_y], [lo_x, hi_y], [hi_x, lo_y]])
+    path = parse_path([[lo_x, lo_y], [hi_x, hi_y], [lo_x, hi_y], [hi_x, lo_y]], allow_strings=True)
     v = check_path(p, path)
     for c in v.collisions:
         for h in c.hits:

@@ -178,13 +178,17 @@ def test_recording_under_faults_completes_and_replays(provider, tmp_path):
 def test_running_out_of_retries_is_an_error_that_replays(provider, kind, tmp_path):
     policy = RetryPolicy(max_retries=1, backoff_base_s=0.0, backoff_max_s=0.0,
                          retry_after_cap_s=0.0, timeout_s=0.5)
-    faults = FaultConfig(rate=1.0, seed=1, kinds=(kind,), slow_s=1.0)
+    # Two faults: the first episode's first request and its one retry; then none, so the
+    # second episode is measured and the run completes with one error episode.
+    faults = FaultConfig(rate=1.0, seed=1, kinds=(kind,), slow_s=1.0, max_faults=2)
     with BaselineServer(faults=faults) as server:
-        doc = record(tmp_path, cfg(provider, problems=("easy",)), provider.url(server),
-                     policy=policy)
-        assert server.stats()["chat_requests"] == 2  # one retry, then give up
-    assert [e["outcome"] for e in doc["episodes"]] == ["error"]
-    stored = exchanges(tmp_path / "cassettes" / "r")
+        doc = record(tmp_path, cfg(provider, problems=("easy", "wall"), max_feedback=0),
+                     provider.url(server), policy=policy)
+        assert server.stats()["faults"][kind] == 2  # one retry, then give up
+    assert [e["outcome"] for e in doc["episodes"]][:1] == ["error"]
+    assert doc["status"] == "complete" and doc["episodes"][1]["outcome"] != "error"
+    folder = tmp_path / "cassettes" / "r"
+    stored = cassette_interactions(folder / "easy" / "trial-0.json.gz")
     assert len(stored) == 1  # the retried attempt left no trace
     status = stored[0]["response"]["status"]["code"]
     if kind == "slow":  # no response to keep: the synthetic marker, at the SDK's own URL
@@ -192,17 +196,21 @@ def test_running_out_of_retries_is_an_error_that_replays(provider, kind, tmp_pat
         assert stored[0]["request"]["uri"].endswith(provider.endpoint_path())
     else:
         assert status == 200
-    assert replay_run(tmp_path / "cassettes" / "r", out=None)["episodes"] == doc["episodes"]
+    assert replay_run(folder, out=None)["episodes"] == doc["episodes"]
 
 
 @ALL
-def test_an_unknown_model_is_an_error_at_once_stored_and_replayed(provider, tmp_path):
+def test_an_unknown_model_is_an_error_at_once_stored_and_left_incomplete(provider, tmp_path):
     with BaselineServer() as server:
         doc = record(tmp_path, cfg(provider, "nope", problems=("easy",)), provider.url(server))
         assert server.stats()["chat_requests"] == 1  # a 404 is never retried
     episode = doc["episodes"][0]
     assert episode["outcome"] == "error" and episode["n_proposals"] == 0
-    [ex] = exchanges(tmp_path / "cassettes" / "r")
+    # Nothing was measured: the run is not sealed, and replay refuses it until it is resumed.
+    assert doc["status"] == "incomplete"
+    folder = tmp_path / "cassettes" / "r"
+    assert not (folder / "files.json").exists()
+    [ex] = exchanges(folder)
     assert ex["response"]["status"]["code"] == 404
     body = json.loads(ex["response"]["body"]["string"])
     if provider.name == "anthropic":
@@ -211,7 +219,8 @@ def test_an_unknown_model_is_an_error_at_once_stored_and_replayed(provider, tmp_
         assert body["error"]["code"] == 404 and body["error"]["status"] == "NOT_FOUND"
     else:
         assert body["error"]["code"] == "model_not_found"
-    assert replay_run(tmp_path / "cassettes" / "r", out=None)["episodes"] == doc["episodes"]
+    with pytest.raises(BadInputError, match="unfinished recording .*1 ended in a provider error"):
+        replay_run(folder, out=None)
 
 
 @pytest.mark.parametrize("provider", [PROVIDERS["anthropic"], PROVIDERS["gemini"]],

@@ -108,23 +108,34 @@ def test_retries_running_out_end_in_error_and_replay_reproduces_it(tmp_path):
     policy = RetryPolicy(max_retries=2, backoff_base_s=0.01, backoff_max_s=0.01,
                          retry_after_cap_s=0.01, timeout_s=0.5)
     for kinds in (("500",), ("slow",), ("empty",)):
-        faults = FaultConfig(rate=1.0, seed=1, kinds=kinds, slow_s=1.0, retry_after_cap=0)
+        # Three faults spend the first episode's retries; the second episode is then measured.
+        faults = FaultConfig(rate=1.0, seed=1, kinds=kinds, slow_s=1.0, retry_after_cap=0,
+                             max_faults=3)
         run_id = f"fail-{kinds[0]}"
         with BaselineServer(faults=faults) as server:
-            doc = record(tmp_path, cfg(problems=("easy",), trials=1), server.start(), run_id,
-                         policy=policy)
-        assert [e["outcome"] for e in doc["episodes"]] == ["error"], kinds
+            doc = record(tmp_path, cfg(problems=("easy", "wall"), trials=1), server.start(),
+                         run_id, policy=policy)
+        assert [e["outcome"] for e in doc["episodes"]][0] == "error", kinds
+        assert doc["status"] == "complete" and doc["episodes"][1]["outcome"] != "error"
         replayed = replay_run(tmp_path / "cassettes" / run_id, out=None)
         assert replayed["episodes"] == doc["episodes"]
 
 
-def test_unknown_model_is_an_error_at_once_and_replays(tmp_path):
+def test_a_run_of_only_errors_stays_incomplete_and_resumes(tmp_path):
+    """An HTTP 400 for every request: nothing was measured, so the run is not sealed; replay
+    refuses it; --resume (once the cause is fixed) records it again and completes it."""
     with BaselineServer() as server:
-        doc = record(tmp_path, cfg(model="openai:nope", problems=("easy",), trials=1),
-                     server.start())
-    assert doc["episodes"][0]["outcome"] == "error"
-    assert doc["episodes"][0]["n_proposals"] == 0
-    assert replay_run(tmp_path / "cassettes" / "r", out=None)["episodes"] == doc["episodes"]
+        url = server.start()
+        doc = record(tmp_path, cfg(model="openai:nope", problems=("easy",), trials=1), url)
+        folder = tmp_path / "cassettes" / "r"
+        assert doc["status"] == "incomplete" and doc["episodes"][0]["outcome"] == "error"
+        assert doc["episodes"][0]["n_proposals"] == 0
+        assert not (folder / "files.json").exists()
+        with pytest.raises(BadInputError, match="unfinished recording"):
+            replay_run(folder, out=None)
+        again = record(tmp_path, cfg(model="openai:nope", problems=("easy",), trials=1), url,
+                       resume=True)
+        assert again["status"] == "incomplete"
 
 
 def test_existing_run_id_needs_resume_and_the_same_config(tmp_path):

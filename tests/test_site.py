@@ -438,10 +438,11 @@ def test_serve_binds_loopback_and_serves_the_site(site):
 def test_error_and_parse_failure_episodes_render(tmp_path):
     from fakes import ScriptedModel
 
-    config = RunConfig(model="test:scripted", problems=("easy", "wall"), trials=1,
+    # Two error episodes and one measured one (a run of errors only would stay incomplete).
+    config = RunConfig(model="test:scripted", problems=("easy", "wall", "box"), trials=1,
                        max_feedback=2, hints=PRESETS["text"], preset="text")
     models = {"easy": ScriptedModel(["no path here", "new_path = [(0.5, 0.5)]", None]),
-              "wall": ScriptedModel([None])}
+              "wall": ScriptedModel([None]), "box": ScriptedModel(["no path here"])}
     execute_run(config, tmp_path / "r",
                 lambda p, t: run_episode(p, config, models[p.id], t).transcript)
     out = tmp_path / "site"
@@ -453,4 +454,4 @@ def test_error_and_parse_failure_episodes_render(tmp_path):
     wall = page(out / "runs" / "r" / "wall" / "trial-0.html")
     assert "The provider failed" in wall.text and not wall.find("polyline", "proposal")
     board = json.loads((out / "leaderboard.json").read_text())
-    assert board["runs"][0]["errors"] == 2 and board["runs"][0]["tie_group"] is None
+    assert board["runs"][0]["errors"] == 2

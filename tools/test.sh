@@ -19,7 +19,11 @@ if ! command -v chromium > /dev/null 2>&1 && command -v apt-get > /dev/null 2>&1
 fi
 export HYPOTHESIS_PROFILE="${HYPOTHESIS_PROFILE:-ci}"
 python -m pytest --disable-socket --allow-hosts=127.0.0.1 -q "$@"
-# CI verifies every published run (offline: replay never touches the network).
-if compgen -G "cassettes/*/run.json" > /dev/null; then
-  hintbench verify cassettes --jobs 2
+# With no arguments (as .ci/run calls it), also run the README's main command as a new user
+# would: a fresh copy of the tree, no virtual environment, a clean PATH. It installs the base
+# package only, verifies and replays every published run offline and builds the site, so a
+# main command that only works beside the dev extra cannot land. Arguments (a file, -k ...)
+# mean a partial run for development: then only pytest runs.
+if [ "$#" -eq 0 ]; then
+  bash tools/check_main_job.sh
 fi

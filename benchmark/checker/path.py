@@ -8,30 +8,39 @@ from typing import Any
 from benchmark.errors import PathError
 from benchmark.geometry.numbers import NumberError, loads_exact, to_fraction
 from benchmark.geometry.polygon import Point
+from benchmark.text import clip
 
 MAX_WAYPOINTS = 10_000
 
 
-def parse_path(raw: Any) -> tuple[Point, ...]:
-    """Validate a path given as a sequence of [x, y] pairs (ints, Decimals, Fractions or strings).
+def parse_path(raw: Any, *, allow_strings: bool = False) -> tuple[Point, ...]:
+    """Validate a path given as JSON text or a sequence of [x, y] pairs (ints, Decimals,
+    Fractions; decimal strings only with `allow_strings`, for data such as transcripts that
+    store numbers as text).
 
-    Each coordinate must satisfy |x| <= 1e6 with at most 20 significant digits.
+    A user's JSON path holds numbers: `"4.5"` in quotes is refused, not silently read. Each
+    coordinate must satisfy |x| <= 1e6 with at most 20 significant digits.
     """
     if isinstance(raw, str):
         try:
             raw = loads_exact(raw)
-        except (ValueError, NumberError) as exc:
-            raise PathError(f"the path is not valid JSON ({exc})") from None
+        except NumberError as exc:  # valid JSON, but a number beyond the limits
+            raise PathError(f"the path holds a number hintbench does not take: {exc}") from None
+        except ValueError as exc:
+            raise PathError(f"the path is not valid JSON ({clip(exc)})") from None
     if not isinstance(raw, Sequence) or isinstance(raw, (str, bytes)):
         raise PathError("a path is a JSON list of [x, y] waypoints")
     if len(raw) == 0:
         raise PathError("a path needs at least one waypoint")
     if len(raw) > MAX_WAYPOINTS:
-        raise PathError(f"a path has at most {MAX_WAYPOINTS} waypoints (got {len(raw)})")
+        raise PathError(f"a path has at most {MAX_WAYPOINTS:,} waypoints (got {len(raw):,})")
     points = []
     for i, w in enumerate(raw):
         if not (isinstance(w, Sequence) and not isinstance(w, (str, bytes)) and len(w) == 2):
             raise PathError(f"waypoint {i + 1} is not an [x, y] pair")
+        if not allow_strings and any(isinstance(c, str) for c in w):
+            raise PathError(f"waypoint {i + 1}: {clip(w[0] if isinstance(w[0], str) else w[1], quote=True)} "
+                            "is a string; write numbers without quotes, e.g. [4.5, 0.5]")
         try:
             points.append((to_fraction(w[0], bounded=True), to_fraction(w[1], bounded=True)))
         except NumberError as exc:

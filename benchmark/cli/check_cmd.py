@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
-from typing import Any
+from typing import Any, BinaryIO
 
 import click
 
@@ -14,6 +14,7 @@ from benchmark.cli.options import engine_option, json_option, no_workspace_optio
 from benchmark.errors import BadInputError, HintbenchError
 from benchmark.geometry.numbers import NumberError, format_exact, loads_exact
 from benchmark.problems.suites import resolve_problem
+from benchmark.text import clip
 
 
 def _print_verdict(problem_id: str, verdict: Verdict) -> None:
@@ -36,12 +37,17 @@ def _print_verdict(problem_id: str, verdict: Verdict) -> None:
     click.echo("  (numbers above count from 1; --json gives 0-based indices)")
 
 
-def _batch(paths_file: str, engine: str, workspace_check: bool) -> None:
-    stream = sys.stdin if paths_file == "-" else None
+def _open_batch(paths_file: str) -> BinaryIO:
+    if paths_file == "-":
+        return sys.stdin.buffer
     try:
-        fh = stream.buffer if stream else open(paths_file, "rb")  # noqa: SIM115
+        return open(paths_file, "rb")  # noqa: SIM115 - closed by _batch
     except OSError as exc:
-        raise BadInputError(f"cannot read {paths_file}: {exc.strerror}") from None
+        raise BadInputError(f"cannot read --paths-file {clip(paths_file)}: {exc.strerror}") \
+            from None
+
+
+def _batch(fh: BinaryIO, engine: str, workspace_check: bool) -> None:
     cache: dict[str, Any] = {}
     with fh:
         for lineno, raw in enumerate(fh, 1):
@@ -95,9 +101,11 @@ def check(problem: str | None, path_text: str | None, paths_file: str | None, en
     if paths_file is not None:
         if problem is not None or path_text is not None:
             raise BadInputError("--paths-file takes neither PROBLEM nor --path")
+        fh = _open_batch(paths_file)  # a missing file is named before anything else
         if not as_json:
+            fh.close()
             raise BadInputError("batch mode prints JSON lines; add --json")
-        _batch(paths_file, engine, workspace_check)
+        _batch(fh, engine, workspace_check)
         return
     if problem is None or path_text is None:
         raise BadInputError("give PROBLEM and --path '[[x, y], ...]' (or --paths-file F --json)")

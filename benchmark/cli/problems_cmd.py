@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -48,15 +49,25 @@ def list_problems(suite: tuple[str, ...], as_json: bool) -> None:
     if as_json:
         click.echo(json.dumps(rows, indent=2))
         return
+    header = ("id", "suite", "name", "obstacles", "oracle segments", "oracle length")
+    cells = [(str(r["id"]), str(r["suite"]), str(r["name"]), str(r["n_obstacles"]),
+              str(r["oracle_segments"] or "-"), str(r["oracle_length"] or "-")) for r in rows]
+    if not sys.stdout.isatty():
+        # Piped: plain tab-separated lines (a header, then one line per problem) for cut/awk.
+        for line in (header, *cells):
+            click.echo("\t".join(c.replace("\t", " ") for c in line))
+        return
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{len(rows)} problems", width=None)
-    for col in ("id", "suite", "name", "obstacles", "oracle segments", "oracle length"):
-        table.add_column(col, justify="right" if col[0] in "oa" and col != "id" else "left")
-    for r in rows:
-        table.add_row(str(r["id"]), str(r["suite"]), str(r["name"]), str(r["n_obstacles"]),
-                      str(r["oracle_segments"] or "-"), str(r["oracle_length"] or "-"))
+    table = Table(title=f"{len(rows)} problems")
+    for i, col in enumerate(header):
+        # Ids and suite names are never cut or wrapped: they are what a user types next.
+        widest = max([len(col), *(len(c[i]) for c in cells)])
+        table.add_column(col, justify="right" if i >= 3 else "left",
+                         no_wrap=i < 2, min_width=widest if i < 2 else None)
+    for c in cells:
+        table.add_row(*c)
     Console().print(table)
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from benchmark.cli.options import config_from_options, run_options
-from benchmark.errors import BadInputError
+from benchmark.errors import BadInputError, CheckFailedError
+from benchmark.text import safe_text
 
 
 def _progress(label: str):  # type: ignore[no-untyped-def]
@@ -55,6 +56,7 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
         --suite handcrafted --hints collision --run-id greedy-collision-handcrafted
     """
     from benchmark.recording import estimate, record_run
+    from benchmark.runs.rundir import all_errors, first_error
     from benchmark.runs.table import format_results_text
 
     config = config_from_options(**options)
@@ -82,39 +84,50 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
                      progress=None if quiet else _progress("recorded"))
     folder = Path(cassettes_dir) / run_id
     if doc["status"] != "complete":
+        if all_errors(doc):
+            raise CheckFailedError(f"every episode ended in a provider error, e.g. "
+                                   f"{first_error(out_dir, doc)}; {folder} is left incomplete: "
+                                   "fix the model id, the key or --base-url, then run the same "
+                                   "command with --resume")
         click.echo(f"stopped after --max-calls {max_calls}: {len(doc['episodes'])} episode(s) "
                    f"recorded in {folder}; continue with the same command and --resume")
         return
     if not quiet:
         click.echo(format_results_text([(f"{config.model} / {config.preset}", doc["results"])]))
     click.echo(f"recorded {folder} (transcripts in {out_dir})")
-    if doc["episodes"] and all(e["outcome"] == "error" for e in doc["episodes"]):
-        from benchmark.errors import CheckFailedError
-        from benchmark.runs.rundir import episode_path, read_json
-
-        first = doc["episodes"][0]
-        error = read_json(episode_path(out_dir, first["problem"], first["trial"])).get("error")
-        raise CheckFailedError(f"every episode ended in a provider error, e.g. {error}; check "
-                               "the model id, the key and --base-url")
 
 
-def _run_folders(paths: tuple[str, ...]) -> list[Path]:
-    folders: list[Path] = []
+def _run_folders(paths: tuple[str, ...]) -> list[tuple[Path, bool]]:
+    """The recorded runs named by `paths` (default: cassettes/), each with whether it was named
+    itself (True) or found in a folder of runs (False)."""
+    folders: list[tuple[Path, bool]] = []
     for raw in paths or ("cassettes",):
         p = Path(raw)
         if (p / "run.json").is_file():
-            folders.append(p)
+            folders.append((p, True))
         elif p.is_dir():
             subdirs = sorted(d for d in p.iterdir() if d.is_dir())
             stray = [d for d in subdirs if not (d / "run.json").is_file()]
             if stray:  # never skip silently: a submission without run.json must not pass
-                raise BadInputError(f"{stray[0]} is not a recorded run (no run.json)")
+                raise BadInputError(f"{safe_text(str(stray[0]))} is not a recorded run "
+                                    "(no run.json)")
             if not subdirs:
-                raise BadInputError(f"{p} holds no recorded run (no */run.json)")
-            folders.extend(subdirs)
+                raise BadInputError(f"{safe_text(str(p))} holds no recorded run (no */run.json)")
+            folders.extend((d, False) for d in subdirs)
         else:
-            raise BadInputError(f"{p} is not a recorded run or a folder of them")
+            raise BadInputError(f"{safe_text(str(p))} is not a recorded run or a folder of them")
     return folders
+
+
+def _skip_unfinished(folder: Path, explicit: bool) -> bool:
+    """In a folder of runs, an unfinished recording is reported and skipped (it may be a long
+    recording committed part by part); named on its own, it is refused by verify and replay."""
+    from benchmark.recording import unfinished_note
+
+    note = None if explicit else unfinished_note(folder)
+    if note:
+        click.echo(f"skipped {safe_text(str(folder))}: {note}")
+    return note is not None
 
 
 @click.command()
@@ -141,7 +154,9 @@ def replay(paths, out, jobs, quiet):  # type: ignore[no-untyped-def]
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; replay one run at a time with it")
     tables = []
-    for folder in folders:
+    for folder, explicit in folders:
+        if _skip_unfinished(folder, explicit):
+            continue
         target = Path(out) if out else Path("runs") / f"replay-{folder.name}"
         doc = replay_run(folder, out=target, jobs=jobs,
                          progress=None if quiet else _progress(f"replayed {folder.name}"))
@@ -224,7 +239,9 @@ def verify(paths, jobs, out, tables):  # type: ignore[no-untyped-def]
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; verify one run at a time with it")
     rows = []
-    for folder in folders:
+    for folder, explicit in folders:
+        if _skip_unfinished(folder, explicit):
+            continue
         result = verify_run(folder, jobs=jobs, out=Path(out) if out else None)
         for w in result["warnings"]:
             click.echo(f"warning: {w}", err=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from benchmark.cli.options import config_from_options, json_option, run_options
-from benchmark.errors import BadInputError
+from benchmark.errors import BadInputError, CheckFailedError
 
 
 def default_run_dir(config) -> Path:  # type: ignore[no-untyped-def]
@@ -35,7 +35,7 @@ def run(out: str | None, resume: bool, force: bool, quiet: bool, **options) -> N
     """
     from benchmark.loop import run_episode
     from benchmark.providers.registry import make_model
-    from benchmark.runs.rundir import execute_run
+    from benchmark.runs.rundir import execute_run, first_error
     from benchmark.runs.table import format_results_text
 
     if resume and force:
@@ -56,6 +56,11 @@ def run(out: str | None, resume: bool, force: bool, quiet: bool, **options) -> N
                          console=_stderr_console())
 
     doc = execute_run(config, run_dir, one, resume=resume, force=force, progress=progress)
+    if doc["status"] != "complete":
+        raise CheckFailedError(f"every episode ended in a provider error, e.g. "
+                               f"{first_error(run_dir, doc)}; {run_dir} is left incomplete: fix "
+                               "the model id, the key or --base-url, then run the same command "
+                               "with --resume")
     if not quiet:
         click.echo(format_results_text([(f"{config.model} / {config.preset}", doc["results"])]))
     click.echo(f"wrote {run_dir / 'run.json'}")

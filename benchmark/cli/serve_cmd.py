@@ -28,11 +28,13 @@ from benchmark.errors import BadInputError
               help="Retry-After seconds sent with a 429 fault.")
 @click.option("--slow-s", type=click.FloatRange(0), default=3.0, show_default=True,
               help="Seconds a `slow` fault waits before answering.")
+@click.option("--max-faults", type=click.IntRange(0), default=None,
+              help="Stop injecting faults after this many [default: never stop].")
 @click.option("--quiet", is_flag=True, help="Print only the base URL on the first line.")
 @click.option("--verbose", is_flag=True, help="Log every request on stderr.")
 def serve_baseline(host: str, port: int, allow_non_loopback: bool, rate: float, fault_seed: int,
-                   fault_kinds: str, retry_after_cap: int, slow_s: float, quiet: bool,
-                   verbose: bool) -> None:
+                   fault_kinds: str, retry_after_cap: int, slow_s: float,
+                   max_faults: int | None, quiet: bool, verbose: bool) -> None:
     """Serve the baseline agents over the OpenAI chat-completions protocol, until SIGINT/SIGTERM.
 
     Models: baseline-straight, baseline-greedy, baseline-oracle, baseline-random (and
@@ -42,15 +44,15 @@ def serve_baseline(host: str, port: int, allow_non_loopback: bool, rate: float, 
 
     \b
     Example:
-      hintbench serve-baseline --port 8765
-      hintbench serve-baseline --faults 0.3 --fault-seed 1 --fault-kinds 429,500
+      hintbench serve-baseline --port 8765 &
+      hintbench serve-baseline --port 8766 --faults 0.3 --fault-seed 1 --fault-kinds 429,500 &
     """
     from benchmark.providers.baseline_server import MODEL_IDS, BaselineServer, FaultConfig
 
     if quiet and verbose:
         raise BadInputError("--quiet and --verbose cannot be combined")
     faults = FaultConfig(rate=rate, seed=fault_seed, kinds=FaultConfig.parse_kinds(fault_kinds),
-                         retry_after_cap=retry_after_cap, slow_s=slow_s)
+                         retry_after_cap=retry_after_cap, slow_s=slow_s, max_faults=max_faults)
     server = BaselineServer(host, port, faults=faults, verbose=verbose,
                             allow_non_loopback=allow_non_loopback)
     stop = threading.Event()

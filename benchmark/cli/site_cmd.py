@@ -24,7 +24,11 @@ def site() -> None:
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
               help="Worker processes for a replay.")
 @click.option("--quiet", is_flag=True, help="Only print the path of index.html.")
-def build(runs: tuple[Path, ...], out: Path, replays: Path, jobs: int, quiet: bool) -> None:
+@click.option("--allow-failed", is_flag=True,
+              help="Exit 0 even when a recorded run fails to replay (it is still shown as "
+              "failed and never ranked).")
+def build(runs: tuple[Path, ...], out: Path, replays: Path, jobs: int, quiet: bool,
+          allow_failed: bool) -> None:
     """Build the static site: leaderboard, paper view, run, problem, episode and comparison
     pages, plus leaderboard.json and leaderboard.csv.
 
@@ -53,6 +57,15 @@ def build(runs: tuple[Path, ...], out: Path, replays: Path, jobs: int, quiet: bo
         click.echo(f"{report.runs} runs, {report.episodes} episode pages, {report.problems} "
                    f"problems, {report.comparisons} comparisons", err=True)
     click.echo(report.index.as_posix())
+    failed = [s for s in sources if s.replay_error]
+    if failed and not allow_failed:
+        from benchmark.errors import CheckFailedError
+        from benchmark.text import clip
+
+        raise CheckFailedError(
+            f"{len(failed)} recorded run(s) failed verification, e.g. {failed[0].path}: "
+            f"{clip(failed[0].replay_error, 300)}; the site shows them as failed (pass "
+            "--allow-failed to exit 0 anyway)")
 
 
 @site.command("serve")

@@ -7,7 +7,8 @@ from fractions import Fraction
 import click
 
 from benchmark.cli.options import json_option
-from benchmark.geometry.numbers import format_decimal, format_exact
+from benchmark.errors import BadInputError
+from benchmark.geometry.numbers import format_exact
 from benchmark.problems.io import dumps_compact
 from benchmark.problems.suites import resolve_problem
 
@@ -15,7 +16,9 @@ from benchmark.problems.suites import resolve_problem
 @click.command()
 @click.argument("problem")
 @json_option
-def solve(problem: str, as_json: bool) -> None:
+@click.option("--path-only", is_flag=True,
+              help="Print only the path, as the JSON that `check --path` takes.")
+def solve(problem: str, as_json: bool, path_only: bool) -> None:
     """Solve a problem with the oracle planner (visibility graph, small clearance).
 
     The path is valid under hintbench's closed semantics with the workspace checked, and is
@@ -24,6 +27,8 @@ def solve(problem: str, as_json: bool) -> None:
 
     \b
     Example:
+      hintbench solve maze                  # -> maze: 5 segments
+      hintbench solve maze --path-only      # -> [[
       hintbench solve maze --json
     """
     from benchmark.planner import solve as plan
@@ -39,10 +44,17 @@ def solve(problem: str, as_json: bool) -> None:
         "fewest_path": [list(w) for w in sol.fewest_path],
         "clearance": format_exact(Fraction(sol.clearance)),
     }
+    if as_json and path_only:
+        raise BadInputError("--json and --path-only exclude each other")
     if as_json:
         click.echo(dumps_compact(data))
         return
-    pts = ", ".join(f"({format_decimal(x)}, {format_decimal(y)})" for x, y in sol.path)
+    path_json = dumps_compact(data["path"]).strip()
+    if path_only:
+        click.echo(path_json)
+        return
     click.echo(f"{p.id}: {sol.n_segments} segments, length {data['length']} "
                f"(clearance {data['clearance']}; fewest segments found: {sol.fewest_segments})")
-    click.echo(f"  new_path = [{pts}]")
+    click.echo(f"  path: {path_json}")
+    click.echo(f"  check it: hintbench check {p.id} --path \"$(hintbench solve {p.id} "
+               "--path-only)\"")

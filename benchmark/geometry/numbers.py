@@ -11,6 +11,8 @@ from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 from typing import Any
 
+from benchmark.text import clip
+
 Number = Fraction
 
 # Bounds on a coordinate a user (or an LLM) may give; beyond them the input is rejected.
@@ -19,6 +21,9 @@ MAX_SIGNIFICANT_DIGITS = 20
 # Bounds on any exact literal, so that e.g. 1e-999999999 cannot stall the exact conversion.
 MAX_DECIMAL_PLACES = 30
 MAX_DECIMAL_EXPONENT = 30
+# No literal within the limits above is longer (sign, 31 integer digits, point, 30 places and
+# an exponent); a longer one is refused before Decimal reads it.
+_MAX_LITERAL_CHARS = 200
 
 
 class NumberError(ValueError):
@@ -26,13 +31,30 @@ class NumberError(ValueError):
 
 
 def _reject_constant(name: str) -> Any:
-    raise NumberError(f"{name} is not a finite number")
+    raise NumberError(f"{name} is not valid JSON (JSON numbers are finite)")
+
+
+def _parse_int(text: str) -> int:
+    # Checked before int() runs, so a 5,000-digit literal is refused by hintbench's own limit
+    # (and message) rather than by Python's integer-string conversion limit.
+    digits = len(text.lstrip("-").lstrip("0"))
+    if digits > MAX_DECIMAL_EXPONENT + 1:
+        raise NumberError(f"{clip(text)} is too large: {digits} digits (at most "
+                          f"{MAX_DECIMAL_EXPONENT + 1})")
+    return int(text)
+
+
+def _parse_float(text: str) -> Decimal:
+    if len(text) > _MAX_LITERAL_CHARS:
+        raise NumberError(f"{clip(text)} is too long for a number")
+    return Decimal(text)
 
 
 def loads_exact(text: str) -> Any:
     """Parse JSON text with every number read exactly (floats as Decimal, NaN/Infinity refused)."""
     try:
-        return json.loads(text, parse_float=Decimal, parse_constant=_reject_constant)
+        return json.loads(text, parse_float=_parse_float, parse_int=_parse_int,
+                          parse_constant=_reject_constant)
     except RecursionError:
         # A deeply nested document must be a one-line error, never a traceback.
         raise NumberError("the JSON is nested too deeply") from None
@@ -51,36 +73,36 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
         digits = None
     elif isinstance(value, int):
         if abs(value) >= 10 ** (MAX_DECIMAL_EXPONENT + 1):
-            raise NumberError(f"{value} is too large (more than {MAX_DECIMAL_EXPONENT} digits)")
+            raise NumberError(f"{clip(value)} is too large (more than {MAX_DECIMAL_EXPONENT} digits)")
         result = Fraction(value)
         digits = len(str(abs(value)).rstrip("0")) or 1
     elif isinstance(value, Decimal):
         if not value.is_finite():
-            raise NumberError(f"{value} is not a finite number")
+            raise NumberError(f"{clip(value)} is not a finite number")
         digits, places = _decimal_shape(value)
         if digits == 0:
             return Fraction(0)
         if places > MAX_DECIMAL_PLACES:
-            raise NumberError(f"{value} has more than {MAX_DECIMAL_PLACES} decimal places")
+            raise NumberError(f"{clip(value)} has more than {MAX_DECIMAL_PLACES} decimal places")
         if value.adjusted() > MAX_DECIMAL_EXPONENT:
-            raise NumberError(f"{value} is too large (more than {MAX_DECIMAL_EXPONENT} digits)")
+            raise NumberError(f"{clip(value)} is too large (more than {MAX_DECIMAL_EXPONENT} digits)")
         result = Fraction(value)
     elif isinstance(value, str):
         try:
             dec = Decimal(value.strip())
         except InvalidOperation:
-            raise NumberError(f"{value!r} is not a number") from None
+            raise NumberError(f"{clip(value, quote=True)} is not a number") from None
         return to_fraction(dec, bounded=bounded)
     elif isinstance(value, float):
-        raise NumberError(f"{value!r} is a binary float; give exact decimals (parse JSON exactly)")
+        raise NumberError(f"{clip(value)} is a binary float; give exact decimals (parse JSON exactly)")
     else:
-        raise NumberError(f"{value!r} is not a number")
+        raise NumberError(f"{clip(value, quote=True)} is not a number")
     if bounded:
         if abs(result) > MAX_ABS_COORDINATE:
-            raise NumberError(f"{format_exact(result)} is beyond the limit |x| <= 1e6")
+            raise NumberError(f"{clip(format_exact(result))} is beyond the limit |x| <= 1e6")
         if digits is not None and digits > MAX_SIGNIFICANT_DIGITS:
             raise NumberError(
-                f"{value} has {digits} significant digits; at most {MAX_SIGNIFICANT_DIGITS}"
+                f"{clip(value)} has {digits} significant digits; at most {MAX_SIGNIFICANT_DIGITS}"
             )
     return result
 

@@ -45,8 +45,10 @@ Faults (`FaultConfig`), for testing retry logic: each chat request that would ot
 ``429`` (with ``Retry-After``; Gemini's body also carries a ``RetryInfo``), ``500``, ``slow``
 (sleep, then answer normally), ``truncated`` (status 200, the body cut in half) and ``empty``
 (status 200 with nothing to read: OpenAI ``choices: []``, Anthropic ``content: []``, Gemini no
-``candidates``). Requests that fail anyway (4xx, or a baseline error) never draw, so the fault
-sequence depends only on the order of well-formed requests. `BaselineServer.stats()` counts
+``candidates``). With `max_faults` the server stops injecting after that many faults (so a
+test can make the first episode fail and the rest succeed). Requests that fail anyway (4xx, or
+a baseline error) never draw, so the fault sequence depends only on the order of well-formed
+requests. `BaselineServer.stats()` counts
 requests and injected faults.
 """
 
@@ -160,6 +162,7 @@ class FaultConfig:
     kinds: tuple[str, ...] = FAULT_KINDS
     retry_after_cap: int = 1  # seconds; the Retry-After value of a 429
     slow_s: float = 3.0
+    max_faults: int | None = None  # stop injecting after this many faults (None: never stop)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rate, int | float) and 0.0 <= self.rate <= 1.0):
@@ -175,6 +178,8 @@ class FaultConfig:
             raise BadInputError("--retry-after-cap must be >= 0")
         if self.slow_s < 0:
             raise BadInputError("--slow-s must be >= 0")
+        if self.max_faults is not None and self.max_faults < 0:
+            raise BadInputError("--max-faults must be >= 0")
 
     @staticmethod
     def parse_kinds(text: str) -> tuple[str, ...]:
@@ -211,7 +216,9 @@ class FaultInjector:
         with self._lock:
             self.draws += 1
             kind: str | None = None
-            if self.config.rate > 0 and self._rng.random() < self.config.rate:
+            spent = self.config.max_faults is not None \
+                and sum(self.counts.values()) >= self.config.max_faults
+            if self.config.rate > 0 and not spent and self._rng.random() < self.config.rate:
                 kind = self._rng.choice(self.config.kinds)
                 self.counts[kind] += 1
             self.sequence.append(kind)

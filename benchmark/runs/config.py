@@ -8,10 +8,13 @@ problems 1 trial and 5 rounds. An episode makes at most `1 + max_feedback` propo
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
+from urllib.parse import urlsplit
 
 from benchmark.errors import BadInputError
+from benchmark.text import clip
 
 HINT_KINDS = ("collision", "free_space", "prefix", "image")
 PRESETS: dict[str, tuple[str, ...]] = {
@@ -46,6 +49,56 @@ def parse_hints(text: str) -> tuple[str, tuple[str, ...]]:
         if preset == ordered:
             return name, ordered
     return ",".join(ordered), ordered
+
+
+MAX_TOKENS_LIMIT = 1_000_000
+# The temperature range each provider's own API documents, applied where the request goes to
+# that provider's API: Anthropic's Messages API takes 0-1, OpenAI's and Gemini's 0-2. An
+# OpenAI-compatible server elsewhere (--base-url) may accept more, so only hintbench's own rule
+# (finite and >= 0) applies to it.
+PROVIDER_TEMPERATURE_MAX = {"anthropic": 1.0, "gemini": 2.0, "openai": 2.0}
+
+
+def check_sampling(model: str, temperature: Any, max_tokens: Any, base_url: str | None) -> None:
+    """Refuse sampling settings no provider can take, before anything is sent or written."""
+    if temperature is not None:
+        if isinstance(temperature, bool) or not isinstance(temperature, int | float) \
+                or not math.isfinite(temperature) or temperature < 0:
+            raise BadInputError(f"--temperature {clip(temperature)}: give a finite number >= 0 "
+                                "(e.g. 0 or 0.7), or leave it out for the provider's default")
+        provider = model.partition(":")[0]
+        top = PROVIDER_TEMPERATURE_MAX.get(provider)
+        official = provider != "openai" or base_url is None \
+            or urlsplit(base_url).hostname == "api.openai.com"
+        if top is not None and temperature > top and official:
+            raise BadInputError(f"--temperature {temperature:g}: the {provider} API takes 0 to "
+                                f"{top:g}")
+    if max_tokens is not None:
+        if isinstance(max_tokens, bool) or not isinstance(max_tokens, int) \
+                or not 1 <= max_tokens <= MAX_TOKENS_LIMIT:
+            raise BadInputError(f"--max-tokens {clip(max_tokens)}: give a whole number from 1 to "
+                                f"{MAX_TOKENS_LIMIT:,}, or leave it out for the provider's default")
+
+
+def check_base_url(url: Any) -> None:
+    """A base URL is http(s)://host[:port][/path], with no credentials, query or fragment
+    (they would be sent with every request, and could carry a secret into a cassette)."""
+    try:
+        parts = urlsplit(url) if isinstance(url, str) else None
+        if parts is not None:
+            parts.port  # noqa: B018 - reading the port is what validates it
+    except ValueError:
+        parts = None
+    shown = clip(url, quote=True)
+    if parts is None or parts.scheme not in ("http", "https") or not parts.hostname \
+            or any(c.isspace() for c in url):
+        raise BadInputError(f"--base-url {shown} is not a URL: give http(s)://HOST[:PORT][/PATH], "
+                            "e.g. http://127.0.0.1:8765/v1")
+    if parts.username is not None or parts.password is not None:
+        raise BadInputError(f"--base-url {shown}: put no credentials in the URL; keys come from "
+                            "the environment")
+    if parts.query or parts.fragment or url.endswith(("?", "#")):
+        raise BadInputError(f"--base-url {shown}: a base URL has no query or fragment")
 
 
 def _is_dataset_ref(ref: Any) -> bool:
@@ -94,8 +147,11 @@ class RunConfig:
             raise BadInputError("fine_tuned_on must be {\"dataset\": NAME, \"sha256\": HEX} "
                                 "(from `record --fine-tuned-on DIR`)")
         if ":" not in self.model:
-            raise BadInputError(f"--model {self.model!r}: models are named PROVIDER:MODEL, "
-                                "e.g. baseline:greedy or openai:gpt-4o-2024-08-06")
+            raise BadInputError(f"--model {clip(self.model, quote=True)}: models are named "
+                                "PROVIDER:MODEL, e.g. baseline:greedy or openai:gpt-4o-2024-08-06")
+        check_sampling(self.model, self.temperature, self.max_tokens, self.base_url)
+        if self.base_url is not None:
+            check_base_url(self.base_url)
 
     def trials_for(self, suite: str) -> int:
         return self.trials if self.trials is not None else SUITE_DEFAULTS.get(suite, OTHER_DEFAULTS)[0]

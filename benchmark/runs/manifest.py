@@ -21,9 +21,20 @@ from benchmark.prompts.render import template_hash
 # Packages whose version can change a verdict, a prompt, an image or a recorded request.
 TRACKED_PACKAGES = ("z3-solver", "numpy", "jinja2", "pillow", "click", "rich", "matplotlib",
                     "openai", "httpx2", "httpx", "vcrpy", "anthropic", "google-genai")
-# The subset whose version can change a request, a verdict or an image: replay insists on them.
-REQUEST_AFFECTING = ("openai", "httpx2", "vcrpy", "jinja2", "pillow", "z3-solver", "numpy",
-                     "anthropic", "google-genai")
+# Packages whose version can change any run's requests, verdicts or images: the HTTP transport
+# every SDK uses, the recorder, the prompt templates' engine, the image rasteriser and the two
+# checker engines. Replay insists on them for every recorded run.
+SHARED_REQUEST_PACKAGES = ("httpx2", "vcrpy", "jinja2", "pillow", "z3-solver", "numpy")
+# The provider SDK a run went through: only its own SDK can change its requests, so an
+# OpenAI-protocol run never asks for anthropic or google-genai.
+PROVIDER_SDK_PACKAGES = {"openai": "openai", "anthropic": "anthropic", "gemini": "google-genai"}
+
+
+def request_affecting(provider: str) -> tuple[str, ...]:
+    """The packages whose installed version must equal the recorded one to replay a run of
+    `provider` (`openai`, `anthropic` or `gemini`): its SDK first, then the shared ones."""
+    sdk = PROVIDER_SDK_PACKAGES.get(provider)
+    return ((sdk,) if sdk else ()) + SHARED_REQUEST_PACKAGES
 
 
 def package_versions() -> dict[str, str | None]:

@@ -162,6 +162,29 @@ def execute_run(
         rd.write_episode(transcript)
         summaries[(p.id, t)] = transcript["summary"]
     ordered = [summaries[(p.id, t)] for p, t in jobs]
+    if all(e["outcome"] == "error" for e in ordered):
+        # Nothing was measured: the run stays incomplete, and --resume tries every episode again.
+        doc = run_document(config, manifest, ordered, None, "incomplete")
+        rd.write_run(doc)
+        return doc
     doc = run_document(config, manifest, ordered, aggregate(ordered), "complete")
     rd.write_run(doc)
     return doc
+
+
+def all_errors(doc: dict[str, Any]) -> bool:
+    """True for a run whose every episode ended in a provider error (nothing was measured)."""
+    episodes = doc.get("episodes") or []
+    return bool(episodes) and all(e.get("outcome") == "error" for e in episodes)
+
+
+def first_error(run_dir: Path, doc: dict[str, Any]) -> str:
+    """The provider error of the run's first episode, from its transcript, for a message."""
+    from benchmark.text import clip
+
+    first = (doc.get("episodes") or [{}])[0]
+    try:
+        error = read_json(episode_path(run_dir, first["problem"], first["trial"])).get("error")
+    except (BadInputError, KeyError, AttributeError):
+        error = None
+    return clip(error or "unknown", 300)
