@@ -284,6 +284,11 @@ def verify_run(folder: Path, *, jobs: int = 1, out: Path | None = None) -> dict[
         raise BadInputError(f"{folder} is a run directory written by `hintbench run` (or a "
                             "replay), not a recorded run: only runs made with `hintbench "
                             "record` hold the cassettes that verify checks")
+    from benchmark.recording import unfinished_note
+
+    note = unfinished_note(folder)
+    if note:
+        raise VerifyError(f"{folder.name}: {note}")
     try:
         return _verify_run(folder, jobs=jobs, out=out)
     except HintbenchError as exc:

@@ -13,20 +13,18 @@ and so does a listed one that goes away. Everything skips when the reference fol
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 from typing import Any
 
 import pytest
+from shared_data import REFERENCE as REFERENCE_DIR
+from shared_data import skip_reason
 
 from benchmark.checker import check_path, parse_path
 from benchmark.geometry.numbers import loads_exact
 from benchmark.problems.suites import load_suite
 
-REFERENCE_DIR = Path(os.environ.get("HINTBENCH_REFERENCE")
-                     or Path(__file__).resolve().parents[2] / "shared" / "reference")
 SAMPLE = REFERENCE_DIR / "paper_runs_sample.jsonl"
-SKIP_REASON = f"reference runs not found at {SAMPLE} (set HINTBENCH_REFERENCE)"
+SKIP_REASON = skip_reason(SAMPLE)
 
 # (model, problem, iteration, field) -> (recorded value, exact value, why exact differs)
 DISAGREEMENTS: dict[tuple[str, str, int, str], tuple[Any, Any, str]] = {}

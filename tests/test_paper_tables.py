@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from shared_data import PAPER_TEX as PAPER
+from shared_data import REFERENCE as REFERENCE_DIR
 
 from benchmark.cli import cli
 from benchmark.paper import PL_UNIT, implausible_means, load_tables, pooled
@@ -15,8 +17,7 @@ from benchmark.paper.tables import raw_tables
 from benchmark.runs.metrics import HANDCRAFTED_ORDER
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT.parent / "shared" / "paper" / "paper.tex"
-REFERENCE = ROOT.parent / "shared" / "reference" / "paper_runs_results.json"
+REFERENCE = REFERENCE_DIR / "paper_runs_results.json"
 ROWS = [*HANDCRAFTED_ORDER, *(f"{k} Obs" for k in range(1, 6))]
 
 

@@ -21,8 +21,9 @@ def cli() -> None:
 
     \b
     Example:
-      hintbench problems list
-      hintbench check easy --path '[[0.5, 0.5], [5.5, 0.5], [5.5, 4.5], [4.5, 4.5]]'
+      hintbench problems list --suite handcrafted                 # -> maze
+      hintbench check easy --path '[[0.5, 0.5], [1.5, 1.5], [3.5, 1.5], [4.5, 4.5]]'  # -> VALID
+      hintbench check easy --path '[[0.5, 0.5], [4.5, 4.5]]'      # -> INVALID
     """
 
 

@@ -94,8 +94,9 @@ def check(problem: str | None, path_text: str | None, paths_file: str | None, en
 
     \b
     Example:
-      hintbench check easy --path '[[0.5, 0.5], [5.5, 0.5], [5.5, 4.5], [4.5, 4.5]]'
-      hintbench check --paths-file paths.jsonl --json
+      hintbench check easy --path '[[0.5, 0.5], [1.5, 1.5], [3.5, 1.5], [4.5, 4.5]]'  # -> VALID
+      hintbench check easy --path '[[0.5, 0.5], [4.5, 4.5]]' --engine z3   # -> INVALID
+      echo '{"problem": "maze", "path": [[0.5, 3.5]]}' | hintbench check --paths-file - --json
     """
     workspace_check = not no_workspace
     if paths_file is not None:

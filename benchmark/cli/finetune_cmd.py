@@ -38,7 +38,7 @@ def finetune_data(count, seed, out, style, val_fraction, hints, name, force, qui
 
     \b
     Example:
-      hintbench finetune-data --count 200 --seed 0 --out datasets/ft-200-seed0
+      hintbench finetune-data --count 20 --seed 0 --out ft-20-seed0   # -> ft-20-seed0
     """
     from benchmark.finetune.dataset import MANIFEST, build_dataset, write_dataset
     from benchmark.runs.rundir import read_json

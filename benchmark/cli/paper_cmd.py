@@ -52,8 +52,8 @@ def paper_tables(as_json: bool) -> None:
 
     \b
     Example:
-      hintbench paper-tables
-      hintbench paper-tables --json | python -m json.tool
+      hintbench paper-tables                # -> Table I
+      hintbench paper-tables --json         # -> "model_as_printed"
     """
     from benchmark.paper.tables import raw_tables
 

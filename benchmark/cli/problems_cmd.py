@@ -31,8 +31,8 @@ def list_problems(suite: tuple[str, ...], as_json: bool) -> None:
 
     \b
     Example:
-      hintbench problems list --suite handcrafted
-      hintbench problems list --json | jq '.[].id'
+      hintbench problems list --suite handcrafted       # -> box-boundary
+      hintbench problems list --suite random --json     # -> "id": "rand-k1-00"
     """
     rows: list[dict[str, Any]] = []
     for s in suite or SUITES:
@@ -79,7 +79,8 @@ def show(problem: str, as_json: bool) -> None:
 
     \b
     Example:
-      hintbench problems show spiral --json
+      hintbench problems show spiral                    # -> spiral (handcrafted): Spiral
+      hintbench problems show spiral --json             # -> "id": "spiral"
     """
     p = resolve_problem(problem)
     if as_json:
@@ -114,7 +115,8 @@ def render(problem: str, path_text: str | None, out: str) -> None:
 
     \b
     Example:
-      hintbench problems render maze --out maze.png
+      hintbench problems render maze --out maze.png     # -> maze.png
+      hintbench problems render easy --out easy.svg --path '[[0.5, 0.5], [4.5, 4.5]]'
     """
     from benchmark.render import render_problem
 
@@ -140,7 +142,7 @@ def generate(k: int, count: int, seed: int, out: str) -> None:
 
     \b
     Example:
-      hintbench problems generate --obstacles 3 --count 20 --seed 3 --out /tmp/k3
+      hintbench problems generate --obstacles 3 --count 20 --seed 3 --out k3   # -> wrote 20
     """
     from benchmark.problems.generator import generate_to_dir
 

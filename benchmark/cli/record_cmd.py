@@ -53,7 +53,7 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
     Example:
       hintbench serve-baseline --port 8765 &
       hintbench record --model openai:baseline-greedy --base-url http://127.0.0.1:8765/v1 \\
-        --suite handcrafted --hints collision --run-id greedy-collision-handcrafted
+        --problem maze --hints collision --run-id greedy-maze   # -> recorded cassettes/greedy-maze
     """
     from benchmark.recording import estimate, record_run
     from benchmark.runs.rundir import all_errors, first_error
@@ -144,8 +144,8 @@ def replay(paths, out, jobs, quiet):  # type: ignore[no-untyped-def]
 
     \b
     Example:
-      hintbench replay                     # every run under cassettes/
-      hintbench replay cassettes/greedy-collision-handcrafted
+      hintbench replay                     # every run under cassettes/; -> identical results
+      hintbench replay cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes)
     """
     from benchmark.recording import replay_run
     from benchmark.runs.table import format_results_text
@@ -176,7 +176,7 @@ def show_cassette(path: str, as_json: bool) -> None:
 
     \b
     Example:
-      hintbench show-cassette cassettes/greedy-collision-handcrafted/easy/trial-0.json.gz
+      hintbench show-cassette cassettes/smollm2-135m-collision-handcrafted/easy/trial-0.json.gz
     """
     from benchmark.cassettes import cassette_interactions
 
@@ -228,8 +228,8 @@ def verify(paths, jobs, out, tables):  # type: ignore[no-untyped-def]
 
     \b
     Example:
-      hintbench verify                      # every run under cassettes/
-      hintbench verify cassettes/my-model-collision
+      hintbench verify                      # every run under cassettes/; -> verified
+      hintbench verify cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes
     """
     from benchmark.runs.rundir import read_json
     from benchmark.runs.table import format_results_text

@@ -30,8 +30,9 @@ def run(out: str | None, resume: bool, force: bool, quiet: bool, **options) -> N
 
     \b
     Example:
-      hintbench run --model baseline:greedy --suite handcrafted --hints collision
+      hintbench run --model baseline:greedy --suite random --hints collision
       hintbench run --model baseline:oracle --suite random --hints all --out runs/oracle-all
+      hintbench run --model baseline:oracle --problem maze --temperature nan   # exit 2
     """
     from benchmark.loop import run_episode
     from benchmark.providers.registry import make_model
@@ -80,7 +81,7 @@ def results(run_dirs: tuple[str, ...], as_json: bool) -> None:
 
     \b
     Example:
-      hintbench results runs/a runs/b
+      hintbench results runs/baseline-greedy-collision-random runs/oracle-all   # -> Overall
     """
     from benchmark.runs.rundir import read_json
     from benchmark.runs.table import format_results_text, results_json

@@ -38,8 +38,8 @@ def build(runs: tuple[Path, ...], out: Path, replays: Path, jobs: int, quiet: bo
 
     \b
     Example:
-      hintbench site build --out _site
-      hintbench site build --runs cassettes --runs runs/my-local-run --out _site
+      hintbench site build --out _site      # -> _site/index.html
+      hintbench site build --runs cassettes --runs runs/oracle-all --out _site2
     """
     from benchmark.site.build import build_site
     from benchmark.site.collect import collect_runs
@@ -76,7 +76,7 @@ def serve(directory: Path, port: int) -> None:
 
     \b
     Example:
-      hintbench site serve _site --port 8000
+      hintbench site serve _site --port 8000 &
     """
     from benchmark.site.serve import serve_site
 
