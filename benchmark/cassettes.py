@@ -29,7 +29,6 @@ import contextlib
 import gzip
 import hashlib
 import json
-import os
 import re
 import zlib
 from collections.abc import Iterator
@@ -39,14 +38,18 @@ from urllib.parse import parse_qsl, urlencode, urlsplit, urlunsplit
 
 from benchmark.errors import BadInputError
 from benchmark.fileio import write_bytes_atomic
+from benchmark.limits import MAX_DECOMPRESSED_BYTES, MAX_EXCHANGES_PER_CASSETTE
+from benchmark.secrets import SECRET_ENV_VARS, redact_json_text, redact_secrets
 
-SECRET_ENV_VARS = ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "GEMINI_API_KEY", "GOOGLE_API_KEY")
+__all__ = ["SECRET_ENV_VARS"]  # re-exported: the variables whose values are redacted
+
 KEPT_REQUEST_HEADERS = frozenset({"content-type"})
 KEPT_RESPONSE_HEADERS = frozenset({"content-type", "retry-after", "x-hintbench-synthetic"})
 DROPPED_QUERY_PARAMS = frozenset({"key"})
 IMAGE_REF = "hintbench-image:"
+_IMAGE_DIGEST = re.compile(re.escape(IMAGE_REF) + r"([0-9a-f]{64})")
 _DATA_URL = re.compile(r"^data:image/png;base64,(.*)$", re.S)
-MAX_CASSETTE_BYTES = 20_000_000  # decompressed, per file: refuse anything larger
+MAX_CASSETTE_BYTES = MAX_DECOMPRESSED_BYTES  # decompressed, per file: refuse anything larger
 FORMAT = "hintbench-cassette"
 
 # Images seen by before_record_request in this process, waiting for the persister to write them.
@@ -57,14 +60,6 @@ class CassetteError(BadInputError):
     """A cassette file is missing, malformed or too large."""
 
 
-def _redact(text: str) -> str:
-    for var in SECRET_ENV_VARS:
-        value = os.environ.get(var)
-        if value and len(value) >= 8:
-            text = text.replace(value, "REDACTED")
-    return text
-
-
 def canonical_json(data: Any) -> str:
     return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
 
@@ -72,12 +67,19 @@ def canonical_json(data: Any) -> str:
 _MIME_KEYS = ("media_type", "mime_type", "mimeType")
 
 
+def _digest(png: bytes) -> str:
+    from benchmark.hints.image import pixel_digest
+
+    try:
+        return pixel_digest(png)
+    except ValueError as exc:  # an image in a stored request of a submitted run
+        raise CassetteError(f"a request holds an image hintbench cannot take: {exc}") from None
+
+
 def _swap_images(node: Any) -> Any:
     """Replace every base64 PNG by its pixel digest, in each provider's image-part format:
     OpenAI `image_url` data URLs, Anthropic `source` {media_type, data} and Gemini
     `inline_data`/`inlineData` {mime_type|mimeType, data}."""
-    from benchmark.hints.image import pixel_digest
-
     if isinstance(node, dict):
         if isinstance(node.get("data"), str) and any(node.get(k) == "image/png"
                                                      for k in _MIME_KEYS):
@@ -85,7 +87,7 @@ def _swap_images(node: Any) -> Any:
                 return node
             # google-genai writes URL-safe base64 (-_); accept it as well as the standard +/.
             png = base64.b64decode(node["data"], altchars=b"-_")
-            digest = pixel_digest(png)
+            digest = _digest(png)
             _pending_images.setdefault(digest, png)
             return {**{k: _swap_images(v) for k, v in node.items() if k != "data"},
                     "data": IMAGE_REF + digest}
@@ -96,7 +98,7 @@ def _swap_images(node: Any) -> Any:
         m = _DATA_URL.match(node)
         if m:
             png = base64.b64decode(m.group(1))
-            digest = pixel_digest(png)
+            digest = _digest(png)
             _pending_images.setdefault(digest, png)
             return IMAGE_REF + digest
     return node
@@ -129,8 +131,8 @@ def _canonical(raw: bytes) -> bytes:
     try:
         data = json.loads(text)
     except ValueError:
-        return _redact(text).encode("utf-8")
-    return _redact(canonical_json(_swap_images(data))).encode("utf-8")
+        return redact_secrets(text).encode("utf-8")
+    return redact_json_text(canonical_json(_swap_images(data))).encode("utf-8")
 
 
 def before_record_request(request: Any) -> Any:
@@ -141,7 +143,7 @@ def before_record_request(request: Any) -> Any:
     parts = urlsplit(request.uri)
     query = [(k, v) for k, v in parse_qsl(parts.query, keep_blank_values=True)
              if k not in DROPPED_QUERY_PARAMS]
-    request.uri = _redact(urlunsplit(parts._replace(query=urlencode(query))))
+    request.uri = redact_secrets(urlunsplit(parts._replace(query=urlencode(query))))
     request.body = canonical_request_body(request.body)
     return request
 
@@ -152,7 +154,7 @@ def before_record_response(response: dict[str, Any]) -> dict[str, Any]:
                            if k.lower() in KEPT_RESPONSE_HEADERS}
     body = response.get("body", {}).get("string")
     if isinstance(body, bytes):
-        response["body"]["string"] = _redact(body.decode("utf-8", "replace")).encode("utf-8")
+        response["body"]["string"] = redact_json_text(body.decode("utf-8", "replace")).encode("utf-8")
     return response
 
 
@@ -224,7 +226,7 @@ class HintbenchPersister:
             if not blob.exists():
                 write_bytes_atomic(blob, _gz(text))
             refs.append(sha)
-            for digest in re.findall(re.escape(IMAGE_REF) + r"([0-9a-f]{64})", text.decode()):
+            for digest in _IMAGE_DIGEST.findall(interaction["request"].get("body") or ""):
                 image = run / "images" / f"{digest}.png"
                 if not image.exists() and digest in _pending_images:
                     write_bytes_atomic(image, _pending_images[digest])
@@ -285,8 +287,6 @@ def use_cassette(path: Path, *, record: bool) -> Iterator[Any]:
         yield cass
 
 
-MAX_EXCHANGES_PER_CASSETTE = 1_000  # far above any cap (1 + max_feedback <= 101)
-
 
 def cassette_refs(path: Path) -> list[str]:
     """The exchange references one cassette file lists, in order."""
@@ -299,6 +299,14 @@ def cassette_refs(path: Path) -> list[str]:
         raise CassetteError(f"{path}: lists {len(refs)} exchanges; at most "
                             f"{MAX_EXCHANGES_PER_CASSETTE}")
     return refs
+
+
+def request_image_digests(blob: Path) -> list[str]:
+    """The image digests one stored exchange's *request* shows (its response is only text)."""
+    data = read_gz_json(blob)
+    request = data.get("request") if isinstance(data, dict) else None
+    body = request.get("body") if isinstance(request, dict) else None
+    return _IMAGE_DIGEST.findall(body) if isinstance(body, str) else []
 
 
 def cassette_interactions(path: Path) -> list[dict[str, Any]]:
@@ -315,12 +323,17 @@ def cassette_interactions(path: Path) -> list[dict[str, Any]]:
 
 from benchmark.providers.http_model import AttemptHooks  # noqa: E402
 
+# Failures that leave no HTTP response to keep: a timeout, a connection failure, and a body
+# over MAX_BODY_BYTES (which is never kept whole).
+SYNTHETIC_KINDS = ("timeout", "connection", "oversize")
+
 
 class RecordingHooks(AttemptHooks):
     """Attempt hooks for `OpenAIModel` while recording: retried attempts leave no trace.
 
-    When the retries run out on a timeout or a connection failure there is no HTTP response
-    to keep, so a synthetic 599 exchange marks it; the replay turns it back into the same error.
+    When the retries run out on a failure that leaves no HTTP response to keep
+    (`SYNTHETIC_KINDS`), a synthetic 599 exchange marks it; the replay turns it back into the
+    same error.
     """
 
     def __init__(self, cassette: Any, model: Any):
@@ -335,7 +348,7 @@ class RecordingHooks(AttemptHooks):
         del self.cassette.data[self.mark:]
 
     def on_final_failure(self, kind: str, body: dict[str, Any], message: str = "") -> None:
-        if kind not in ("timeout", "connection") or len(self.cassette.data) > self.mark:
+        if kind not in SYNTHETIC_KINDS or len(self.cassette.data) > self.mark:
             return
         from vcr.request import Request
 

@@ -14,7 +14,10 @@ from __future__ import annotations
 import difflib
 import json
 import multiprocessing as mp
+import os
 import re
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -29,7 +32,7 @@ from benchmark.problems.suites import get_problem
 from benchmark.providers.retry import RetryPolicy
 from benchmark.runs.config import RunConfig
 from benchmark.runs.rundir import RunDir, dumps, read_json, run_document, select_problems
-from benchmark.text import clip
+from benchmark.text import clip, safe_text
 
 RUN_ID = re.compile(r"^[a-z0-9][a-z0-9._-]{0,99}$")
 
@@ -67,9 +70,22 @@ _budget: Any = None  # a multiprocessing.Value shared by the workers (None: unli
 _max_calls: int | None = None
 
 
-def _init_worker(budget: Any, max_calls: int | None) -> None:
+def _init_worker(budget: Any, max_calls: int | None, parent_pid: int | None = None) -> None:
     global _budget, _max_calls
     _budget, _max_calls = budget, max_calls
+    if parent_pid is not None:
+        threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
+                         name="hintbench-parent-watch").start()
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """A worker must not outlive the command: after a `kill -9` of the parent it would go on
+    recording (and spending a paid provider's calls), then wait forever for work. When the
+    parent is gone the worker is re-parented, so its parent pid changes: exit at once."""
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(70)
+        time.sleep(0.2)
 
 
 def _spend_call() -> None:
@@ -104,7 +120,8 @@ def _episode(payload: dict[str, Any], record: bool) -> dict[str, Any]:
     path = cassette_path(Path(payload["run_folder"]), problem.id, trial)
     model = make_http_model(config.model, base_url=payload["base_url"],
                             policy=RetryPolicy.from_json(payload["policy"]), replay=not record,
-                            call_budget=_spend_call if record else None)
+                            call_budget=_spend_call if record else None,
+                            key_env=payload.get("key_env"))
     with use_cassette(path, record=record) as cass:
         if record:
             model.hooks = RecordingHooks(cass, model)
@@ -129,11 +146,17 @@ def _explain_mismatch(cass: Any, model: Any, problem_id: str, trial: int) -> str
     from benchmark.cassettes import IMAGE_REF, canonical_request_body
 
     turn = model.calls
-    where = f"episode {problem_id} trial {trial}, turn {turn}"
+    where = f"episode {safe_text(problem_id)} trial {trial}, turn {turn}"
     index = cass.play_count
     if index >= len(cass.data):
         return f"{where}: the replay made more requests than the cassette holds"
-    recorded = (cass.data[index][0].body or b"").decode("utf-8")
+    stored = cass.data[index][0]
+    fresh_url = model.endpoint_url() if hasattr(model, "endpoint_url") else None
+    if fresh_url is not None and _without_query(stored.uri) != _without_query(fresh_url):
+        return (f"request mismatch: {where}: the replay posts to {clip(fresh_url)} but the "
+                f"recorded request went to {clip(stored.uri)} (recording.base_url or the model "
+                "id was changed)")
+    recorded = (stored.body or b"").decode("utf-8")
     fresh_body = getattr(model, "last_body", None)
     fresh = (canonical_request_body(json.dumps(fresh_body)) or b"").decode("utf-8") \
         if fresh_body is not None else ""
@@ -141,15 +164,19 @@ def _explain_mismatch(cass: Any, model: Any, problem_id: str, trial: int) -> str
     def no_images(text: str) -> str:
         return re.sub(re.escape(IMAGE_REF) + r"[0-9a-f]{64}", IMAGE_REF + "*", text)
 
-    if fresh and no_images(fresh) == no_images(recorded):
+    if fresh and fresh != recorded and no_images(fresh) == no_images(recorded):
         return (f"image drift: {where}: the freshly drawn image's pixels differ from the recorded "
                 "ones (a different Pillow or a changed rasteriser)")
-    diff = "\n".join(difflib.unified_diff(
+    diff = "\n".join(safe_text(line) for line in difflib.unified_diff(
         _pretty(recorded).splitlines(), _pretty(fresh).splitlines(), "recorded request",
         "replayed request", lineterm="", n=1))
     if len(diff) > 4000:
         diff = diff[:4000] + "\n..."
     return f"request mismatch: {where}: the replayed request differs from the recorded one\n{diff}"
+
+
+def _without_query(url: str) -> str:
+    return url.split("?", 1)[0]
 
 
 def _pretty(text: str) -> str:
@@ -173,14 +200,14 @@ def _replay_job(payload: dict[str, Any]) -> dict[str, Any]:
 # --- parent side -------------------------------------------------------------------------------
 def _payloads(config: RunConfig, jobs: list[Job], by_id: dict[str, Problem],
               stored_ids: set[str], folder: Path, out: Path | None, base_url: str,
-              policy: dict[str, Any]) -> list[dict[str, Any]]:
+              policy: dict[str, Any], key_env: str | None = None) -> list[dict[str, Any]]:
     """What a worker process needs for each episode (plain data, so it pickles under spawn);
     problems stored in the run travel as text, shipped ones by id."""
     return [{"config": config.to_json(), "problem_id": j.problem_id, "trial": j.trial,
              "problem_text": dump_problem(by_id[j.problem_id]) if j.problem_id in stored_ids
              else None,
              "run_folder": str(folder), "out_dir": str(out) if out else None,
-             "base_url": base_url, "policy": policy} for j in jobs]
+             "base_url": base_url, "policy": policy, "key_env": key_env} for j in jobs]
 
 
 def _run_jobs(worker: Callable[[dict[str, Any]], dict[str, Any]], payloads: list[dict[str, Any]],
@@ -199,7 +226,7 @@ def _run_jobs(worker: Callable[[dict[str, Any]], dict[str, Any]], payloads: list
     ctx = mp.get_context("spawn")
     budget = ctx.Value("q", 0) if max_calls is not None else None
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                               initargs=(budget, max_calls))
+                               initargs=(budget, max_calls, os.getpid()))
     try:
         futures = {pool.submit(worker, p): p for p in payloads}
         for fut in as_completed(futures):
@@ -288,8 +315,10 @@ def estimate(config: RunConfig) -> dict[str, int]:
 def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassettes: Path,
                out: Path, jobs: int = 1, resume: bool = False, max_calls: int | None = None,
                policy: RetryPolicy | None = None,
-               progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Record (or resume recording) a run into `cassettes/<run_id>/`; transcripts go to `out`."""
+               progress: Callable[[int, int], None] | None = None,
+               key_env: str | None = None) -> dict[str, Any]:
+    """Record (or resume recording) a run into `cassettes/<run_id>/`; transcripts go to `out`.
+    The key comes from `key_env` when given (see `http_model.resolve_api_key`)."""
     from benchmark.cassettes import cassette_path
     from benchmark.providers.registry import make_http_model
     from benchmark.runs.manifest import build_manifest
@@ -299,7 +328,8 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
         raise BadInputError(f"--run-id {run_id!r}: use lower-case letters, digits, '.', '_', '-'")
     model = provider_model(config)
     # Building the client checks the key (and the SDK) before any file is written.
-    base_url = make_http_model(config.model, base_url=base_url or config.base_url).base_url
+    base_url = make_http_model(config.model, base_url=base_url or config.base_url,
+                               key_env=key_env).base_url
     config = RunConfig.from_json({**config.to_json(), "base_url": base_url})
     config, file_problems = _file_problems(config)
     policy = policy or RetryPolicy()
@@ -355,7 +385,7 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
     write("incomplete")
     todo = [j for j in jobs_list if (j.problem_id, j.trial) not in summaries]
     payloads = _payloads(config, todo, by_id, set(files.values()), folder, out, base_url,
-                         policy.to_json())
+                         policy.to_json(), key_env)
     stopped = False
     done = 0
 
@@ -384,10 +414,22 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
     results = aggregate(ordered)
     doc = write("complete", results)
     out_dir.write_run(doc)
-    from benchmark.sealing import seal_run
-
-    seal_run(folder)
+    seal_recording(folder, doc)
     return doc
+
+
+def seal_recording(folder: Path, doc: dict[str, Any]) -> None:
+    """Prune what no episode uses, check verify's limits on what is left, then seal."""
+    from benchmark.sealing import prune_unreferenced, seal_run
+    from benchmark.verify import VerifyError, check_paths
+
+    prune_unreferenced(folder, doc)
+    try:
+        check_paths(folder)
+    except VerifyError as exc:
+        raise CheckFailedError(f"{exc}; the recording is left unsealed, since verify would "
+                               "refuse it") from None
+    seal_run(folder)
 
 
 # --- replay ------------------------------------------------------------------------------------
@@ -410,7 +452,7 @@ def check_versions(doc: dict[str, Any], where: Path) -> None:
     m = doc["manifest"]
     if m.get("benchmark_version") != BENCHMARK_VERSION or m.get("template_hash") != template_hash():
         raise ReplayMismatch(
-            f"{where}: recorded with benchmark_version {clip(m.get('benchmark_version'))} "
+            f"{safe_text(where.name)}: recorded with benchmark_version {clip(m.get('benchmark_version'))} "
             f"(hintbench {clip(m.get('hintbench_version'))}, commit {clip(m.get('git_commit'))}); "
             f"this is benchmark_version {BENCHMARK_VERSION} (hintbench {__version__}) with other "
             "prompt templates: install the hintbench that recorded it, or re-record the run"
@@ -419,15 +461,15 @@ def check_versions(doc: dict[str, Any], where: Path) -> None:
     names = request_affecting(provider)
     recorded = m.get("packages")
     if not isinstance(recorded, dict):
-        raise ReplayMismatch(f"{where}: manifest.packages must be an object of versions")
+        raise ReplayMismatch(f"{safe_text(where.name)}: manifest.packages must be an object of versions")
     absent = [name for name in names if name not in recorded]
     if absent:
-        raise ReplayMismatch(f"{where}: the manifest does not record the version of "
+        raise ReplayMismatch(f"{safe_text(where.name)}: the manifest does not record the version of "
                              f"{', '.join(absent)}")
     for name in names:
         value = recorded[name]
         if value is not None and not (isinstance(value, str) and _VERSION_TEXT.match(value)):
-            raise ReplayMismatch(f"{where}: manifest.packages.{name} is not a version "
+            raise ReplayMismatch(f"{safe_text(where.name)}: manifest.packages.{name} is not a version "
                                  f"({clip(value)})")
     installed = package_versions()
     missing = [name for name in names if recorded[name] and installed.get(name) is None]
@@ -436,16 +478,17 @@ def check_versions(doc: dict[str, Any], where: Path) -> None:
         how = (f"pip install -c constraints.txt 'hintbench[{extra}]'"
                if extra and missing == [request_affecting(provider)[0]]
                else "pip install " + " ".join(f"{n}=={recorded[n]}" for n in missing))
+        verb = "is" if len(missing) == 1 else "are"
         raise ReplayMismatch(
-            f"{where}: {', '.join(missing)} {'is' if len(missing) == 1 else 'are'} not installed, "
-            f"and this {provider} run was recorded with "
+            f"{safe_text(where.name)}: {', '.join(missing)} {verb} not installed, and this "
+            f"{provider} run was recorded with "
             f"{', '.join(f'{n} {recorded[n]}' for n in missing)}: {how}")
     wrong = [f"{name}=={recorded[name]}" for name in names
              if recorded[name] and recorded[name] != installed.get(name)]
     if wrong:
         raise ReplayMismatch(
-            f"{where}: recorded with other versions of packages that can change its requests: "
-            f"pip install {' '.join(wrong)}"
+            f"{safe_text(where.name)}: recorded with other versions of packages that can change "
+            f"its requests: pip install {' '.join(wrong)}"
         )
 
 
@@ -494,7 +537,12 @@ def check_claims(folder: Path, doc: dict[str, Any], config: RunConfig,
     from benchmark.runs.config import PRESETS, parse_hints
     from benchmark.runs.manifest import problems_hash
 
-    name = folder.name
+    name = safe_text(folder.name)
+    run_id = doc["recording"].get("run_id")
+    if run_id != folder.name or not RUN_ID.match(folder.name):
+        raise ReplayMismatch(f"{name}: recording.run_id {clip(run_id, quote=True)} is not the "
+                             "run folder's name: a run is published under the id it was "
+                             "recorded as, in cassettes/<run-id>/")
     expected = parse_hints(",".join(config.hints))[0] if config.hints else "none"
     if config.preset != expected or (config.preset in PRESETS
                                       and PRESETS[config.preset] != config.hints):
@@ -539,9 +587,9 @@ def _replay_run(folder: Path, *, out: Path | None, jobs: int,
     jobs_list = [Job(p.id, t) for p in problems for t in range(config.trials_for(p.suite))]
     check_claims(folder, doc, config, problems)
     listed = [(e["problem"], e["trial"]) for e in doc["episodes"]]
-    if sorted(listed) != sorted((j.problem_id, j.trial) for j in jobs_list):
-        raise ReplayMismatch(f"{folder.name}: run.json lists {len(listed)} episode(s), but the "
-                             f"configuration makes {len(jobs_list)} (missing, extra or repeated)")
+    made = [(j.problem_id, j.trial) for j in jobs_list]
+    if sorted(listed) != sorted(made):
+        raise ReplayMismatch(f"{folder.name}: {_episode_list_difference(listed, made)}")
     if out is not None:
         RunDir(out).prepare(config, resume=False, force=True)
     payloads = _payloads(config, jobs_list, by_id, set(rec.get("problem_files", {}).values()),
@@ -575,9 +623,9 @@ def _replay_run(folder: Path, *, out: Path | None, jobs: int,
         if replayed.get(key) != recorded.get(key):
             extra = f" ({unplayed[key]})" if key in unplayed else ""
             raise ReplayMismatch(
-                f"{folder.name}: episode {j.problem_id} trial {j.trial} replays to "
+                f"{folder.name}: episode {safe_text(j.problem_id)} trial {j.trial} replays to "
                 f"{_brief(replayed.get(key))} but run.json records {_brief(recorded.get(key))}"
-                f"{extra}")
+                f"{_differing_fields(replayed.get(key), recorded.get(key))}{extra}")
         if key in unplayed:
             raise ReplayMismatch(f"{folder.name}: {unplayed[key]}")
     ordered = [replayed[(j.problem_id, j.trial)] for j in jobs_list]
@@ -594,6 +642,36 @@ def _replay_run(folder: Path, *, out: Path | None, jobs: int,
     if out is not None:
         RunDir(out).write_run(new_doc)
     return new_doc
+
+
+def _episode_list_difference(listed: list[tuple[str, int]], made: list[tuple[str, int]]) -> str:
+    """Name the first episode run.json lists wrongly: extra, missing or repeated."""
+    extra = [e for e in listed if e not in set(made)]
+    missing = [e for e in made if e not in set(listed)]
+    repeated = sorted({e for e in listed if listed.count(e) > 1})
+
+    def name(e: tuple[str, int]) -> str:
+        return f"episode {clip(e[0], quote=True)} trial {clip(e[1])}"
+
+    parts = []
+    if extra:
+        parts.append(f"run.json lists {name(extra[0])}, which the configuration does not make"
+                     + (f" (and {len(extra) - 1} more)" if len(extra) > 1 else ""))
+    if missing:
+        parts.append(f"it lacks {name(missing[0])}"
+                     + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    if repeated:
+        parts.append(f"it lists {name(repeated[0])} more than once")
+    return "; ".join(parts) or "its episode list does not follow from the configuration"
+
+
+def _differing_fields(replayed: dict[str, Any] | None, recorded: dict[str, Any] | None) -> str:
+    """"; <field> differs (replayed ..., recorded ...)" for the fields the brief does not show."""
+    if not isinstance(replayed, dict) or not isinstance(recorded, dict):
+        return ""
+    keys = sorted(k for k in set(replayed) | set(recorded) if replayed.get(k) != recorded.get(k))
+    return "".join(f"; {clip(k)} differs (replayed {clip(replayed.get(k), 60)}, recorded "
+                   f"{clip(recorded.get(k), 60)})" for k in keys[:3])
 
 
 def _brief(summary: dict[str, Any] | None) -> str:

@@ -3,13 +3,19 @@
 `files.json` lists every file of `cassettes/<run-id>/` except itself and `verification.json`,
 each with its size and sha256. The run's hash is the sha256 of `files.json`, so it covers every
 byte of the run. `hintbench record` writes it when a recording completes (and `record --resume`
-on a complete run writes it again).
+on a complete run writes it again), after `prune_unreferenced` has removed what no episode of
+the run uses: exchanges and images left by an episode that was recorded again (a resumed
+`error` episode, or one a kill interrupted; a non-deterministic model answers differently the
+second time), cassettes of episodes the run does not hold, and the temporary files of an atomic
+write that a kill interrupted. So what is sealed is exactly what `verify` requires: every file
+used, none missing.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +49,59 @@ def listing(folder: Path) -> str:
     entries = [{"path": rel.as_posix(), "bytes": (folder / rel).stat().st_size,
                 "sha256": sha256_file(folder / rel)} for rel in run_files(folder)]
     return json.dumps({"schema_version": 1, "files": entries}, indent=1, sort_keys=True) + "\n"
+
+
+TEMP_FILE = re.compile(r"^\..+\.tmp$")  # fileio's atomic-write temporary: .<name>.<random>.tmp
+
+
+def referenced_files(folder: Path, doc: dict[str, Any]) -> dict[str, list[str]]:
+    """What the run uses, by kind: `run.json`, each episode's cassette, the exchanges the
+    cassettes list, the images that *requests* show (a digest in a response body is only
+    text), and the stored problems. Raises CassetteError for a cassette that cannot be read;
+    a missing one is simply listed (verify reports it)."""
+    from benchmark.cassettes import cassette_path, cassette_refs, request_image_digests
+    from benchmark.recording import run_jobs
+
+    cassettes: list[str] = []
+    exchanges: list[str] = []
+    images: list[str] = []
+    seen: set[str] = set()
+    for job, _cap in run_jobs(folder, doc):
+        path = cassette_path(folder, job.problem_id, job.trial)
+        cassettes.append(path.relative_to(folder).as_posix())
+        if not path.is_file():
+            continue
+        for ref in cassette_refs(path):
+            name = f"interactions/{ref}.json.gz"
+            if isinstance(ref, str) and name not in seen:
+                seen.add(name)
+                exchanges.append(name)
+    for name in exchanges:
+        if (folder / name).is_file():
+            images.extend(f"images/{d}.png" for d in request_image_digests(folder / name))
+    problems = [f"problems/{pid}.json"
+                for pid in (doc.get("recording", {}).get("problem_files", {}) or {}).values()]
+    return {"run": ["run.json"], "cassettes": cassettes, "exchanges": exchanges,
+            "images": sorted(set(images)), "problems": problems}
+
+
+def prune_unreferenced(folder: Path, doc: dict[str, Any]) -> list[str]:
+    """Remove the files of a recording that its run does not use (see the module docstring);
+    returns their names. Only hintbench's own kinds of file are ever removed: an unknown file
+    stays, for verify to refuse."""
+    used = {name for names in referenced_files(folder, doc).values() for name in names}
+    removed = []
+    for p in sorted(folder.rglob("*")):
+        if not p.is_file() or p.is_symlink():
+            continue
+        rel = p.relative_to(folder).as_posix()
+        ours = (TEMP_FILE.match(p.name) or re.fullmatch(r"interactions/[0-9a-f]{64}\.json\.gz", rel)
+                or re.fullmatch(r"images/[0-9a-f]{64}\.png", rel)
+                or re.fullmatch(r"[^/]+/trial-\d+\.json\.gz", rel))
+        if ours and rel not in used and rel not in UNLISTED:
+            p.unlink()
+            removed.append(rel)
+    return removed
 
 
 def seal_run(folder: Path) -> str:

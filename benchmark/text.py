@@ -16,7 +16,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-__all__ = ["CLIP_CHARS", "clip", "safe_text"]
+__all__ = ["CLIP_CHARS", "clip", "safe_message", "safe_text", "valid_unicode"]
 
 CLIP_CHARS = 80  # what an error message quotes of one input at most
 
@@ -26,15 +26,36 @@ _UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069\
                      "\ud800-\udfff]")
 
 
+_NAMED = {"\n": "\\n", "\t": "\\t", "\r": "\\r"}
+
+
 def _escape(m: re.Match[str]) -> str:
-    code = ord(m.group(0))
+    char = m.group(0)
+    if char in _NAMED:
+        return _NAMED[char]
+    code = ord(char)
     return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
 
 
-def safe_text(text: str) -> str:
+def safe_text(text: str, *, multiline: bool = False) -> str:
     """`text` with every control character and lone surrogate written as an escape (\\x1b,
-    \\n, \\ud800 ...); printable text, non-ASCII letters included, is unchanged."""
+    \\n, \\ud800 ...); printable text, non-ASCII letters included, is unchanged. With
+    `multiline`, newlines and tabs stay (for a reply shown in full, as `show-cassette` does)."""
+    if multiline:
+        return "\n".join(_UNSAFE.sub(_escape_but_tab, line) for line in text.split("\n"))
     return _UNSAFE.sub(_escape, text)
+
+
+def _escape_but_tab(m: re.Match[str]) -> str:
+    return m.group(0) if m.group(0) == "\t" else _escape(m)
+
+
+def safe_message(message: str) -> str:
+    """An error message for a terminal or a CI log: the first line escaped like `safe_text`,
+    and the lines hintbench itself added (a diff) each escaped and indented, so no untrusted
+    text can start a line."""
+    first, *rest = message.split("\n")
+    return "\n".join([safe_text(first), *("  " + safe_text(line) for line in rest)])
 
 
 def clip(value: Any, limit: int = CLIP_CHARS, *, quote: bool = False) -> str:
@@ -56,3 +77,12 @@ def clip(value: Any, limit: int = CLIP_CHARS, *, quote: bool = False) -> str:
     if quote:
         shown = "'" + shown.replace("'", "\\'") + "'"
     return shown if length <= limit else f"{shown}... ({length} characters)"
+
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def valid_unicode(text: str) -> str:
+    """`text` with every lone surrogate (from a JSON escape such as "\\ud800"; json.loads has
+    already joined every valid pair) replaced by U+FFFD, so it can be written as UTF-8."""
+    return _SURROGATE.sub("\ufffd", text)

@@ -15,7 +15,6 @@ Failures raise `VerifyError` (exit 1) naming the run, the episode and the turn w
 
 from __future__ import annotations
 
-import gzip
 import json
 import re
 from importlib import resources
@@ -25,24 +24,18 @@ from typing import Any
 from benchmark import BENCHMARK_VERSION, __version__
 from benchmark.errors import BadInputError, CheckFailedError, HintbenchError
 from benchmark.fileio import write_text_atomic
+from benchmark.limits import (
+    MAX_BODY_BYTES,
+    MAX_DECOMPRESSED_BYTES,
+    MAX_DECOMPRESSED_RUN_BYTES,
+    MAX_FILE_BYTES,
+    MAX_RUN_BYTES,
+)
 from benchmark.sealing import FILES_JSON, UNLISTED, VERIFICATION_JSON, run_files, sha256_file
+from benchmark.text import clip, safe_text
 
-MAX_FILE_BYTES = 5_000_000  # any single file, as stored
-MAX_DECOMPRESSED_BYTES = 20_000_000  # any gzip file, decompressed
-MAX_RUN_BYTES = 50_000_000  # the whole run folder, as stored
-MAX_BODY_BYTES = 2_000_000  # one response body
-MAX_DECOMPRESSED_RUN_BYTES = 200_000_000  # the whole run, every gzip file decompressed
 ALLOWED_SUFFIXES = (".json", ".json.gz", ".png")
 
-SECRET_PATTERNS = [
-    ("an OpenAI-style key", re.compile(r"\bsk-(?:proj-|svcacct-|admin-)?[A-Za-z0-9_-]{20,}")),
-    ("an Anthropic key", re.compile(r"\bsk-ant-[A-Za-z0-9_-]{20,}")),
-    ("a Google API key", re.compile(r"\bAIza[0-9A-Za-z_-]{30,}")),
-    ("a bearer token", re.compile(r"(?i)\bbearer\s+[A-Za-z0-9._~+/=-]{16,}")),
-    ("a cookie", re.compile(r"(?i)\b(?:set-)?cookie\b[\"']?\s*[:=]\s*[\"']?[^\s\"']{4,}")),
-    ("an API-key header", re.compile(r"(?i)[\"'](?:authorization|x-api-key|x-goog-api-key)[\"']\s*:")),
-    ("a key in a URL", re.compile(r"[?&]key=[A-Za-z0-9_-]{8,}")),
-]
 
 
 class VerifyError(CheckFailedError):
@@ -144,74 +137,108 @@ def _texts(folder: Path):  # type: ignore[no-untyped-def]
 
 
 def check_bodies(folder: Path) -> None:
-    """Every stored exchange well formed, each response body within the per-body limit."""
-    from benchmark.cassettes import CassetteError, load_interaction
+    """Every stored exchange well formed, each response body within the per-body limit, and
+    only the headers hintbench keeps (cassettes.KEPT_*_HEADERS): a stored Set-Cookie or
+    Authorization header means the run was not recorded by hintbench, or was edited."""
+    from benchmark.cassettes import (
+        KEPT_REQUEST_HEADERS,
+        KEPT_RESPONSE_HEADERS,
+        CassetteError,
+        load_interaction,
+    )
 
     for rel in sorted((folder / "interactions").glob("*.json.gz")):
+        name = f"interactions/{safe_text(rel.name)}"
         try:
             data = load_interaction(folder / "interactions", rel.name[: -len(".json.gz")])
         except CassetteError as exc:
             _fail(folder.name, str(exc))
+        for side, kept in (("request", KEPT_REQUEST_HEADERS), ("response", KEPT_RESPONSE_HEADERS)):
+            headers = data[side].get("headers") or {}
+            if not isinstance(headers, dict):
+                _fail(folder.name, f"{name}: the {side} headers are malformed")
+            extra = sorted(str(h) for h in headers if str(h).lower() not in kept)
+            if extra:
+                _fail(folder.name, f"{name}: a stored {side} header {clip(extra[0], quote=True)} "
+                      f"is not one hintbench keeps ({', '.join(sorted(kept))})")
         body = (data["response"].get("body") or {}).get("string") or ""
         if not isinstance(body, str):
-            _fail(folder.name, f"interactions/{rel.name}: the response body is not text")
+            _fail(folder.name, f"{name}: the response body is not text")
         if len(body.encode("utf-8", "replace")) > MAX_BODY_BYTES:
-            _fail(folder.name, f"interactions/{rel.name}: a response body of "
+            _fail(folder.name, f"{name}: a response body of "
                   f"{len(body)} characters exceeds the limit of {MAX_BODY_BYTES} bytes")
 
 
 def scan_secrets(folder: Path) -> None:
+    """Look for what keys look like (`secrets.find_secret`) in every file: in its raw text and,
+    for JSON, in every decoded string (and in JSON held inside a string), so that no escape
+    hides a key."""
+    from benchmark.secrets import find_secret, json_strings
+
     for rel, text in _texts(folder):
-        for what, pattern in SECRET_PATTERNS:
-            m = pattern.search(text)
-            if m:
-                snippet = m.group(0)[:12] + "..."
-                _fail(folder.name, f"{rel} contains what looks like {what} ({snippet!r}); "
-                      "remove it and re-record: secrets must never be submitted")
+        found = find_secret(text)
+        if found is None and rel.endswith((".json", ".json.gz")):
+            try:
+                doc = json.loads(text.encode("latin-1").decode("utf-8", "replace"))
+            except (ValueError, RecursionError):
+                doc = None
+            for piece in json_strings(doc) if doc is not None else ():
+                found = find_secret(piece)
+                if found:
+                    break
+        if found:
+            what, match = found
+            _fail(folder.name, f"{safe_text(rel)} contains what looks like {what} "
+                  f"({clip(match[:12], quote=True)}...); remove it and re-record: secrets must "
+                  "never be submitted")
 
 
 def check_references(folder: Path, doc: dict[str, Any]) -> None:
-    """Every file is one the run uses: its episodes' cassettes (each within its episode's cap),
-    the exchanges they list, the images those exchanges show, and its stored problems. Images
-    must be the pixels their names claim."""
-    from benchmark.cassettes import IMAGE_REF, CassetteError, cassette_path, cassette_refs
-    from benchmark.hints.image import pixel_digest
+    """Every file is one the run uses (`sealing.referenced_files`): its episodes' cassettes
+    (each within its episode's cap), the exchanges they list, the images their requests show,
+    and its stored problems. Images must be small PNGs with the pixels their names claim."""
+    from benchmark.cassettes import CassetteError, cassette_path, cassette_refs
     from benchmark.recording import run_jobs
+    from benchmark.sealing import referenced_files
 
     run = folder.name
-    used = {"run.json"}
     for job, cap in run_jobs(folder, doc):
         path = cassette_path(folder, job.problem_id, job.trial)
-        used.add(path.relative_to(folder).as_posix())
         if not path.is_file():
-            _fail(run, f"episode {job.problem_id} trial {job.trial} has no cassette")
+            _fail(run, f"episode {safe_text(job.problem_id)} trial {job.trial} has no cassette")
         try:
             refs = cassette_refs(path)
         except CassetteError as exc:
             _fail(run, str(exc))
         if len(refs) > cap:
-            _fail(run, f"episode {job.problem_id} trial {job.trial}: its cassette lists "
-                  f"{len(refs)} exchanges, more than the episode's cap of {cap} proposals")
-        used.update(f"interactions/{r}.json.gz" for r in refs if isinstance(r, str))
-    for pid in doc.get("recording", {}).get("problem_files", {}).values():
-        used.add(f"problems/{pid}.json")
-    pattern = re.compile(re.escape(IMAGE_REF) + r"([0-9a-f]{64})")
-    for name in sorted(u for u in used if u.startswith("interactions/")):
-        p = folder / name
-        if p.is_file():
-            text = (gzip.open(p).read(MAX_DECOMPRESSED_BYTES)).decode("utf-8", "replace")
-            used.update(f"images/{d}.png" for d in pattern.findall(text))
+            _fail(run, f"episode {safe_text(job.problem_id)} trial {job.trial}: its cassette "
+                  f"lists {len(refs)} exchanges, more than the episode's cap of {cap} proposals")
+    try:
+        used = {name for names in referenced_files(folder, doc).values() for name in names}
+    except CassetteError as exc:
+        _fail(run, str(exc))
     for rel in run_files(folder):
         name = rel.as_posix()
         if name not in used:
-            _fail(run, f"{name} is not used by any episode of the run")
+            _fail(run, f"{safe_text(name)} is not used by any episode of the run")
         if name.startswith("images/"):
-            try:
-                digest = pixel_digest((folder / rel).read_bytes())
-            except Exception:  # noqa: BLE001 - not an image at all
-                digest = None
-            if digest != rel.name[: -len(".png")]:
-                _fail(run, f"{name}: its pixels do not match its name (an image was replaced)")
+            check_image(run, folder / rel)
+
+
+def check_image(run: str, path: Path) -> None:
+    """A stored image is a PNG of at most MAX_IMAGE_SIDE a side (`pixel_digest` reads the size
+    from the header before decoding anything) whose pixel digest is its name."""
+    from benchmark.hints.image import pixel_digest
+
+    name = f"images/{safe_text(path.name)}"
+    try:
+        digest = pixel_digest(path.read_bytes())
+    except ValueError as exc:  # not a PNG, or too large to decode
+        _fail(run, f"{name}: {exc}")
+    except Exception:  # noqa: BLE001 - an undecodable image
+        digest = None
+    if digest != path.name[: -len(".png")]:
+        _fail(run, f"{name}: its pixels do not match its name (an image was replaced)")
 
 
 def check_schema(folder: Path, doc: dict[str, Any]) -> None:

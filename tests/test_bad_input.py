@@ -45,9 +45,9 @@ def test_binary_floats_never_reach_an_engine():
 
 
 def test_integer_literals_are_bounded_like_decimals():
-    assert to_fraction(10**30) == 10**30
-    with pytest.raises(NumberError, match="too large"):
-        to_fraction(10**31)
+    assert to_fraction(10**30 - 1) == 10**30 - 1  # 30 digits
+    with pytest.raises(NumberError, match="more than 30 integer digits"):
+        to_fraction(10**30)
 
 
 def test_a_problem_file_reusing_a_suite_id_with_other_geometry_is_refused(tmp_path, capsys):

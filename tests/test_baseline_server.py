@@ -24,6 +24,7 @@ from benchmark.prompts.render import render_initial
 from benchmark.providers.baseline_server import (
     FAULT_KINDS,
     MODEL_IDS,
+    RETRYABLE_FAULT_KINDS,
     BaselineServer,
     FaultConfig,
     ServeError,
@@ -256,7 +257,7 @@ def test_bad_configurations_are_refused():
         FaultConfig(rate=1, kinds=("teapot",))
     with pytest.raises(Exception, match="between 0 and 1"):
         FaultConfig(rate=2)
-    assert FaultConfig.parse_kinds("all") == FAULT_KINDS
+    assert FaultConfig.parse_kinds("all") == RETRYABLE_FAULT_KINDS == FAULT_KINDS[:-1]
     assert FaultConfig.parse_kinds("429, slow") == ("429", "slow")
 
 

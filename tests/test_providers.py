@@ -225,9 +225,11 @@ def test_an_unknown_model_is_an_error_at_once_stored_and_left_incomplete(provide
 
 @pytest.mark.parametrize("provider", [PROVIDERS["anthropic"], PROVIDERS["gemini"]],
                          ids=["anthropic", "gemini"])
-def test_a_real_endpoint_needs_a_key_named_in_the_error(provider, tmp_path):
+def test_a_real_endpoint_needs_a_key_named_in_the_error(provider, tmp_path, monkeypatch):
+    for var in SECRET_ENV_VARS:
+        monkeypatch.delenv(var, raising=False)
     with pytest.raises(BadInputError, match=provider.key_var):
-        record(tmp_path, cfg(provider), "https://api.example.invalid")
+        record(tmp_path, cfg(provider), None)  # the provider's own API
     assert not (tmp_path / "cassettes").exists()
 
 

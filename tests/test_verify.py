@@ -102,7 +102,7 @@ def test_a_planted_key_is_refused(run, where):
         it["request"]["uri"] += "?key=AIza" + "c" * 35
     rewrite(run, cassette, refs, 0, it)
     seal_run(run)  # a consistent but malicious submission: only the scan can catch it
-    refused(run, "looks like (an API-key header|a bearer token|an OpenAI-style key|an Anthropic "
+    refused(run, "looks like (an API-key header|a bearer token|an OpenAI key|an Anthropic "
             "key|a Google API key|a key in a URL)")
 
 
@@ -281,7 +281,7 @@ def test_a_false_models_reported_claim_is_refused(run):
 
 
 @pytest.mark.parametrize("edit,reason", [
-    (lambda d: d["episodes"].append(d["episodes"][0]), "lists 3 episode"),
+    (lambda d: d["episodes"].append(d["episodes"][0]), "lists episode 'easy' trial 0 more than once"),
     (lambda d: d["config"].update(preset="collision"), "does not name its hints"),
     (lambda d: d["recording"].update(model_sent="gpt-4o"), "model_sent differs"),
     (lambda d: d["manifest"].update(packages={}), "does not record the version"),

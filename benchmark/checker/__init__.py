@@ -14,6 +14,7 @@ from benchmark.checker.path import parse_path
 from benchmark.checker.verdict import Hit, SegmentCollision, Verdict, assemble_verdict
 from benchmark.errors import BadInputError
 from benchmark.geometry.polygon import Point
+from benchmark.limits import MAX_Z3_PAIRS
 from benchmark.problems.model import Problem
 
 ENGINES = ("exact", "z3")
@@ -36,6 +37,11 @@ def check_path(
     if engine == "exact":
         from benchmark.checker.exact import path_facts
     elif engine == "z3":
+        pairs = max(1, len(path) - 1) * len(problem.obstacles)
+        if pairs > MAX_Z3_PAIRS:  # ~0.6 ms a pair: bound the time a path can take
+            raise BadInputError(f"the z3 engine checks at most {MAX_Z3_PAIRS:,} segment-obstacle "
+                                f"pairs and this path has {pairs:,}; use --engine exact (the "
+                                "same verdicts, much faster)")
         from benchmark.checker.z3_engine import path_facts  # type: ignore[no-redef]
     else:
         raise BadInputError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")

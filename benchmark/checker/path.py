@@ -8,9 +8,10 @@ from typing import Any
 from benchmark.errors import PathError
 from benchmark.geometry.numbers import NumberError, loads_exact, to_fraction
 from benchmark.geometry.polygon import Point
+from benchmark.limits import MAX_PATH_WAYPOINTS
 from benchmark.text import clip
 
-MAX_WAYPOINTS = 10_000
+MAX_WAYPOINTS = MAX_PATH_WAYPOINTS
 
 
 def parse_path(raw: Any, *, allow_strings: bool = False) -> tuple[Point, ...]:

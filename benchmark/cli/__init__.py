@@ -59,8 +59,12 @@ _register()
 
 
 def fail(message: str, code: int = 2) -> None:
-    """Print one error line on stderr and exit."""
-    click.echo(f"error: {message}", err=True)
+    """Print one error line on stderr and exit. Messages quote untrusted input (file names,
+    model text), so control characters are escaped: no message can move the terminal's
+    cursor or begin a line that a CI runner reads as a command."""
+    from benchmark.text import safe_message
+
+    click.echo(f"error: {safe_message(message)}", err=True)
     sys.exit(code)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Iterator
 from typing import Any, BinaryIO
 
 import click
@@ -13,6 +14,7 @@ from benchmark.checker.verdict import Verdict
 from benchmark.cli.options import engine_option, json_option, no_workspace_option
 from benchmark.errors import BadInputError, HintbenchError
 from benchmark.geometry.numbers import NumberError, format_exact, loads_exact
+from benchmark.limits import MAX_PATHS_LINE_BYTES
 from benchmark.problems.suites import resolve_problem
 from benchmark.text import clip
 
@@ -47,20 +49,63 @@ def _open_batch(paths_file: str) -> BinaryIO:
             from None
 
 
+def _lines(fh: BinaryIO) -> Iterator[tuple[int, bytes | None, int]]:
+    """(line number, the line or None when it is over MAX_PATHS_LINE_BYTES, its length): a
+    long line is skipped in chunks, never held whole (parsing costs ~35x a line's size)."""
+    lineno = 0
+    while True:
+        raw = fh.readline(MAX_PATHS_LINE_BYTES + 1)
+        if not raw:
+            return
+        lineno += 1
+        if len(raw) <= MAX_PATHS_LINE_BYTES or raw.endswith(b"\n"):
+            yield lineno, raw, len(raw)
+            continue
+        length = len(raw)
+        while not raw.endswith(b"\n"):
+            raw = fh.readline(1 << 20)
+            if not raw:
+                break
+            length += len(raw)
+        yield lineno, None, length
+
+
+def _problem_of(line: str) -> Any:
+    """The line's "problem", read without its numbers, for the error line of a line whose
+    numbers are refused."""
+    try:
+        item = json.loads(line, parse_float=str, parse_int=str, parse_constant=str)
+    except (ValueError, RecursionError):
+        return None
+    ref = item.get("problem") if isinstance(item, dict) else None
+    return ref if isinstance(ref, str) else None
+
+
 def _batch(fh: BinaryIO, engine: str, workspace_check: bool) -> None:
     cache: dict[str, Any] = {}
     with fh:
-        for lineno, raw in enumerate(fh, 1):
+        for lineno, raw, length in _lines(fh):
+            out: dict[str, Any]
+            if raw is None:
+                out = {"problem": None, "line": lineno,
+                       "error": f"the line is {length:,} bytes; at most "
+                                f"{MAX_PATHS_LINE_BYTES:,} are read"}
+                click.echo(json.dumps(out, sort_keys=True))
+                continue
             if not raw.strip():
                 continue  # blank lines are skipped, so files may end with one
-            out: dict[str, Any]
             problem_ref: Any = None
+            line = ""
             try:
                 try:
                     line = raw.decode("utf-8")
                 except UnicodeDecodeError:
                     raise BadInputError("the line is not valid UTF-8") from None
-                item = loads_exact(line)
+                try:
+                    item = loads_exact(line)
+                except NumberError:
+                    problem_ref = _problem_of(line)
+                    raise
                 if not isinstance(item, dict) or "problem" not in item or "path" not in item:
                     raise BadInputError('each line is {"problem": ID-or-file, "path": [[x, y], ...]}')
                 problem_ref = item["problem"]

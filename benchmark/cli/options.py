@@ -56,7 +56,12 @@ def run_options(func):  # type: ignore[no-untyped-def]
                      help="Per-episode seeds are a hash of (seed, problem, trial)."),
         click.option("--base-url", default=None,
                      help="For openai:MODEL, an OpenAI-compatible server, e.g. "
-                     "http://127.0.0.1:8765/v1 (Ollama, vLLM, llama.cpp, serve-baseline)."),
+                     "http://127.0.0.1:8765/v1 (Ollama, vLLM, llama.cpp, serve-baseline). It "
+                     "gets a dummy key unless --api-key-env names one."),
+        click.option("--api-key-env", "api_key_env", default=None, metavar="NAME",
+                     help="Send the key in environment variable NAME (the only way a real key "
+                     "reaches a --base-url; without --base-url the provider's usual variable "
+                     "is read)."),
     ]
     for option in reversed(options):
         func = option(func)
@@ -65,8 +70,9 @@ def run_options(func):  # type: ignore[no-untyped-def]
 
 def config_from_options(model, suites, problems, trials, max_feedback, hints,  # type: ignore[no-untyped-def]
                         free_space_slices, protocol, engine, no_workspace, temperature,
-                        max_tokens, seed, base_url=None, **extra):
-    """Build the typed RunConfig from the shared flags."""
+                        max_tokens, seed, base_url=None, api_key_env=None, **extra):
+    """Build the typed RunConfig from the shared flags (`--api-key-env` is not part of it: it
+    says where the key comes from, which changes nothing that is recorded)."""
     from benchmark.runs.config import RunConfig, parse_hints
 
     preset, kinds = parse_hints(hints)

@@ -9,7 +9,7 @@ import click
 
 from benchmark.cli.options import config_from_options, run_options
 from benchmark.errors import BadInputError, CheckFailedError
-from benchmark.text import safe_text
+from benchmark.text import safe_message, safe_text
 
 
 def _progress(label: str):  # type: ignore[no-untyped-def]
@@ -46,8 +46,9 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
            fine_tuned_on, **options):
     """Record a model on the hint loop: every HTTP exchange becomes a cassette.
 
-    The only command that ever records. Keys come from the environment (OPENAI_API_KEY); a
-    local server gets a dummy key. Nothing secret is written to disk.
+    The only command that ever records. Keys come from the environment (OPENAI_API_KEY ...);
+    a --base-url gets a dummy key unless --api-key-env names the variable to send. Nothing
+    secret is written to disk.
 
     \b
     Example:
@@ -81,7 +82,8 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
     out_dir = Path(out) if out else Path("runs") / run_id
     doc = record_run(config, run_id=run_id, base_url=config.base_url, cassettes=Path(cassettes_dir),
                      out=out_dir, jobs=jobs, resume=resume, max_calls=max_calls,
-                     progress=None if quiet else _progress("recorded"))
+                     progress=None if quiet else _progress("recorded"),
+                     key_env=options.get("api_key_env"))
     folder = Path(cassettes_dir) / run_id
     if doc["status"] != "complete":
         if all_errors(doc):
@@ -162,8 +164,8 @@ def replay(paths, out, jobs, quiet):  # type: ignore[no-untyped-def]
                          progress=None if quiet else _progress(f"replayed {folder.name}"))
         cfg = doc["config"]
         tables.append((f"{folder.name}: {cfg['model']} / {cfg['preset']}", doc["results"]))
-        click.echo(f"replayed {folder}: identical results ({len(doc['episodes'])} episodes) "
-                   f"-> {target}")
+        click.echo(f"replayed {safe_text(str(folder))}: identical results "
+                   f"({len(doc['episodes'])} episodes) -> {safe_text(str(target))}")
     if not quiet:
         click.echo(format_results_text(tables))
 
@@ -182,11 +184,15 @@ def show_cassette(path: str, as_json: bool) -> None:
 
     interactions = cassette_interactions(Path(path))
     if as_json:
-        click.echo(json.dumps(interactions, indent=2, sort_keys=True))
+        click.echo(json.dumps(interactions, indent=2, sort_keys=True))  # JSON escapes controls
         return
+
+    def show(text: str) -> None:  # a reply may hold terminal escapes: shown, never obeyed
+        click.echo(safe_text(text, multiline=True))
+
     for i, it in enumerate(interactions, 1):
         req, resp = it["request"], it["response"]
-        click.echo(f"=== exchange {i}: {req['method']} {req['uri']}")
+        show(f"=== exchange {i}: {req['method']} {req['uri']}")
         body = req.get("body") or ""
         try:
             data = json.loads(body)
@@ -195,22 +201,22 @@ def show_cassette(path: str, as_json: bool) -> None:
                 if isinstance(content, list):
                     content = "\n".join(p.get("text") or f"[{p.get('image_url', {}).get('url')}]"
                                         for p in content)
-                click.echo(f"--- {m['role']}:\n{content}")
+                show(f"--- {m['role']}:\n{content}")
             settings = {k: v for k, v in data.items() if k not in ("messages",)}
-            click.echo(f"--- settings: {json.dumps(settings, sort_keys=True)}")
+            show(f"--- settings: {json.dumps(settings, sort_keys=True)}")
         except (ValueError, AttributeError, KeyError, TypeError):
-            click.echo(body)
+            show(body)
         status = resp.get("status", {})
-        click.echo(f"--- response {status.get('code')} {status.get('message', '')}")
+        show(f"--- response {status.get('code')} {status.get('message', '')}")
         text = (resp.get("body") or {}).get("string", "")
         try:
             rdata = json.loads(text)
             for c in rdata.get("choices", []):
-                click.echo(c.get("message", {}).get("content", ""))
+                show(c.get("message", {}).get("content", ""))
             if "usage" in rdata:
-                click.echo(f"--- usage: {json.dumps(rdata['usage'], sort_keys=True)}")
+                show(f"--- usage: {json.dumps(rdata['usage'], sort_keys=True)}")
         except (ValueError, AttributeError, TypeError):
-            click.echo(text)
+            show(text)
 
 
 @click.command()
@@ -244,8 +250,8 @@ def verify(paths, jobs, out, tables):  # type: ignore[no-untyped-def]
             continue
         result = verify_run(folder, jobs=jobs, out=Path(out) if out else None)
         for w in result["warnings"]:
-            click.echo(f"warning: {w}", err=True)
-        click.echo(f"verified {folder} ({result['episodes']} episodes, run hash "
+            click.echo(f"warning: {safe_message(w)}", err=True)
+        click.echo(f"verified {safe_text(str(folder))} ({result['episodes']} episodes, run hash "
                    f"{result['run_hash'][:12]})")
         doc = read_json(folder / "run.json")
         rows.append((f"{folder.name}", doc["results"]))

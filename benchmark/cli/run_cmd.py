@@ -42,7 +42,7 @@ def run(out: str | None, resume: bool, force: bool, quiet: bool, **options) -> N
     if resume and force:
         raise BadInputError("--resume and --force exclude each other")
     config = config_from_options(**options)
-    model = make_model(config.model, config.base_url)
+    model = make_model(config.model, config.base_url, key_env=options.get("api_key_env"))
     run_dir = Path(out) if out else default_run_dir(config)
 
     def one(problem, trial):  # type: ignore[no-untyped-def]

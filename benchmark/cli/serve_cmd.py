@@ -23,18 +23,23 @@ from benchmark.errors import BadInputError
 @click.option("--fault-seed", type=int, default=0, show_default=True,
               help="Seed of the fault sequence (one PRNG per server).")
 @click.option("--fault-kinds", default="all", show_default=True,
-              help="Comma list of fault kinds: 429, 500, slow, truncated, empty.")
+              help="Comma list of fault kinds: 429, 500, slow, truncated, empty, 400 (all: every "
+              "kind but 400, which is not retried).")
 @click.option("--retry-after-cap", type=click.IntRange(0), default=1, show_default=True,
               help="Retry-After seconds sent with a 429 fault.")
 @click.option("--slow-s", type=click.FloatRange(0), default=3.0, show_default=True,
               help="Seconds a `slow` fault waits before answering.")
 @click.option("--max-faults", type=click.IntRange(0), default=None,
               help="Stop injecting faults after this many [default: never stop].")
+@click.option("--vary-replies", is_flag=True,
+              help="Append a counter and the clock to every reply, like a non-deterministic "
+              "model (the paths stay the baselines').")
 @click.option("--quiet", is_flag=True, help="Print only the base URL on the first line.")
 @click.option("--verbose", is_flag=True, help="Log every request on stderr.")
 def serve_baseline(host: str, port: int, allow_non_loopback: bool, rate: float, fault_seed: int,
                    fault_kinds: str, retry_after_cap: int, slow_s: float,
-                   max_faults: int | None, quiet: bool, verbose: bool) -> None:
+                   max_faults: int | None, vary_replies: bool, quiet: bool,
+                   verbose: bool) -> None:
     """Serve the baseline agents over the OpenAI chat-completions protocol, until SIGINT/SIGTERM.
 
     Models: baseline-straight, baseline-greedy, baseline-oracle, baseline-random (and
@@ -54,7 +59,7 @@ def serve_baseline(host: str, port: int, allow_non_loopback: bool, rate: float, 
     faults = FaultConfig(rate=rate, seed=fault_seed, kinds=FaultConfig.parse_kinds(fault_kinds),
                          retry_after_cap=retry_after_cap, slow_s=slow_s, max_faults=max_faults)
     server = BaselineServer(host, port, faults=faults, verbose=verbose,
-                            allow_non_loopback=allow_non_loopback)
+                            allow_non_loopback=allow_non_loopback, vary_replies=vary_replies)
     stop = threading.Event()
 
     def on_signal(signum: int, frame: Any) -> None:

@@ -11,19 +11,23 @@ from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 from typing import Any
 
+from benchmark.limits import (
+    MAX_ABS_COORDINATE,
+    MAX_DECIMAL_PLACES,
+    MAX_INTEGER_DIGITS,
+    MAX_LITERAL_CHARS,
+    MAX_SIGNIFICANT_DIGITS,
+)
 from benchmark.text import clip
 
 Number = Fraction
 
-# Bounds on a coordinate a user (or an LLM) may give; beyond them the input is rejected.
-MAX_ABS_COORDINATE = Fraction(10**6)
-MAX_SIGNIFICANT_DIGITS = 20
-# Bounds on any exact literal, so that e.g. 1e-999999999 cannot stall the exact conversion.
-MAX_DECIMAL_PLACES = 30
-MAX_DECIMAL_EXPONENT = 30
-# No literal within the limits above is longer (sign, 31 integer digits, point, 30 places and
-# an exponent); a longer one is refused before Decimal reads it.
-_MAX_LITERAL_CHARS = 200
+# Bounds on a coordinate a user (or an LLM) may give, and on any exact literal (so that e.g.
+# 1e-999999999 cannot stall the exact conversion): see benchmark/limits.py.
+MAX_DECIMAL_EXPONENT = MAX_INTEGER_DIGITS - 1  # Decimal.adjusted() of the largest literal
+# No literal within the limits is longer (sign, 31 integer digits, point, 30 places and an
+# exponent); a longer one is refused before Decimal reads it.
+_MAX_LITERAL_CHARS = MAX_LITERAL_CHARS
 
 
 class NumberError(ValueError):
@@ -38,9 +42,9 @@ def _parse_int(text: str) -> int:
     # Checked before int() runs, so a 5,000-digit literal is refused by hintbench's own limit
     # (and message) rather than by Python's integer-string conversion limit.
     digits = len(text.lstrip("-").lstrip("0"))
-    if digits > MAX_DECIMAL_EXPONENT + 1:
+    if digits > MAX_INTEGER_DIGITS:
         raise NumberError(f"{clip(text)} is too large: {digits} digits (at most "
-                          f"{MAX_DECIMAL_EXPONENT + 1})")
+                          f"{MAX_INTEGER_DIGITS})")
     return int(text)
 
 
@@ -72,8 +76,9 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
         result = value
         digits = None
     elif isinstance(value, int):
-        if abs(value) >= 10 ** (MAX_DECIMAL_EXPONENT + 1):
-            raise NumberError(f"{clip(value)} is too large (more than {MAX_DECIMAL_EXPONENT} digits)")
+        if abs(value) >= 10**MAX_INTEGER_DIGITS:
+            raise NumberError(f"{clip(value)} is too large (more than {MAX_INTEGER_DIGITS} "
+                              "integer digits)")
         result = Fraction(value)
         digits = len(str(abs(value)).rstrip("0")) or 1
     elif isinstance(value, Decimal):
@@ -85,7 +90,8 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
         if places > MAX_DECIMAL_PLACES:
             raise NumberError(f"{clip(value)} has more than {MAX_DECIMAL_PLACES} decimal places")
         if value.adjusted() > MAX_DECIMAL_EXPONENT:
-            raise NumberError(f"{clip(value)} is too large (more than {MAX_DECIMAL_EXPONENT} digits)")
+            raise NumberError(f"{clip(value)} is too large (more than {MAX_INTEGER_DIGITS} "
+                              "integer digits)")
         result = Fraction(value)
     elif isinstance(value, str):
         try:

@@ -51,6 +51,7 @@ from typing import Any
 from PIL import Image, ImageDraw
 
 from benchmark.geometry.polygon import Point, Polygon
+from benchmark.limits import MAX_IMAGE_SIDE
 from benchmark.problems.model import Problem
 
 DEFAULT_SIZE = 384
@@ -367,8 +368,26 @@ def render_map(
     return MapImage(png=buf.getvalue(), width=size, height=size, digest=digest)
 
 
+def png_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) from a PNG's IHDR chunk, or None when the bytes are not a PNG."""
+    if len(data) < 24 or data[:8] != b"\x89PNG\r\n\x1a\n" or data[12:16] != b"IHDR":
+        return None
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
 def pixel_digest(png: bytes) -> str:
-    """The digest of a PNG's decoded pixels, as `MapImage.digest` defines it."""
+    """The digest of a PNG's decoded pixels, as `MapImage.digest` defines it.
+
+    Images may come from a submitted run, so the size is read from the header first and
+    anything over MAX_IMAGE_SIDE a side is refused (ValueError) before a byte is decoded: a
+    37 KB PNG can claim 13000x13000 pixels and inflate to gigabytes.
+    """
+    size = png_size(png)
+    if size is None:
+        raise ValueError("not a PNG image")
+    if not all(0 < side <= MAX_IMAGE_SIDE for side in size):
+        raise ValueError(f"a {size[0]}x{size[1]} PNG; images are at most {MAX_IMAGE_SIDE} "
+                         "pixels a side")
     with Image.open(io.BytesIO(png)) as im:
         im.load()
         rgb = im.convert("RGB")

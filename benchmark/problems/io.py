@@ -16,10 +16,10 @@ from typing import Any
 from benchmark.errors import ProblemFileError
 from benchmark.geometry.numbers import NumberError, format_decimal, loads_exact, to_fraction
 from benchmark.geometry.polygon import Polygon, PolygonError, polygons_intersect
+from benchmark.limits import MAX_PROBLEM_BYTES
 from benchmark.problems.model import ID_PATTERN, SCHEMA_VERSION, SUITES, Problem
 
 REQUIRED_KEYS = ("schema_version", "id", "suite", "name", "init", "goal", "obstacles", "workspace")
-MAX_PROBLEM_BYTES = 5_000_000
 
 
 def _polygon(raw: Any, what: str, where: str) -> Polygon:

@@ -46,6 +46,7 @@ from benchmark.geometry.numbers import (
     is_terminating,
 )
 from benchmark.geometry.polygon import Point
+from benchmark.limits import MAX_DECIMAL_PLACES, MAX_RESPONSE_CHARS, MAX_RESPONSE_WAYPOINTS
 
 __all__ = [
     "MAX_DECIMAL_PLACES",
@@ -56,9 +57,7 @@ __all__ = [
     "parse_response",
 ]
 
-MAX_RESPONSE_CHARS = 100_000
-MAX_WAYPOINTS = 200
-MAX_DECIMAL_PLACES = 30
+MAX_WAYPOINTS = MAX_RESPONSE_WAYPOINTS
 
 _KEYWORD = "new_path"
 _FORM = "new_path = [(x1, y1), (x2, y2), ...]"

@@ -1,8 +1,9 @@
 """`anthropic:MODEL`: Anthropic's Messages API (`POST {base}/v1/messages`), through the official SDK.
 
-* Key: only from `ANTHROPIC_API_KEY` (never flags or files); a loopback `--base-url` (such as
-  `hintbench serve-baseline`, whose Anthropic base URL is the server root) and replays get a
-  dummy key. The SDK reads no credential variable itself, since the key is passed explicitly.
+* Key: only from the environment (never flags or files): `ANTHROPIC_API_KEY` for Anthropic's
+  API; a `--base-url` (such as `hintbench serve-baseline`, whose Anthropic base URL is the
+  server root) gets a dummy key unless `--api-key-env NAME` names one; replays always do. The
+  SDK reads no credential variable itself, since the key is passed explicitly.
 * Body: `model`, `max_tokens` and `messages`. Anthropic requires `max_tokens`: the run's
   `max_tokens` when set, else `DEFAULT_MAX_TOKENS` (4096), which is then sent and recorded.
   Messages are user/assistant turns whose content is the text alone, or, when images ride
@@ -30,8 +31,8 @@ from benchmark.providers.http_model import (
     Failure,
     HttpChatModel,
     call_stainless,
+    limit_response_bytes,
     make_reply,
-    resolve_api_key,
     short,
 )
 
@@ -86,10 +87,8 @@ class AnthropicModel(HttpChatModel):
 
     provider = "anthropic"
     default_base_url = ANTHROPIC_DEFAULT_BASE
-
-    def _resolve_key(self) -> str:
-        return resolve_api_key(KEY_VARIABLES, self.base_url, replay=self.replay,
-                               what="Anthropic-compatible")
+    key_variables = KEY_VARIABLES
+    server_kind = "Anthropic-compatible"
 
     def _make_client(self, api_key: str) -> Any:
         import anthropic
@@ -127,7 +126,7 @@ def _client(api_key: str, base_url: str, timeout_s: float) -> Any:
     patches the httpx2 transport class, so a shared client records and replays fine."""
     import anthropic
 
-    return anthropic.Anthropic(
+    client = anthropic.Anthropic(
         api_key=api_key,
         base_url=base_url,
         max_retries=0,  # hintbench retries (RetryPolicy)
@@ -135,3 +134,5 @@ def _client(api_key: str, base_url: str, timeout_s: float) -> Any:
         # vcrpy cannot decode zstd or brotli; pin gzip so every cassette can be read back.
         default_headers={"Accept-Encoding": "gzip"},
     )
+    limit_response_bytes(client._client)
+    return client

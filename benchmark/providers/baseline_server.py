@@ -45,11 +45,12 @@ Faults (`FaultConfig`), for testing retry logic: each chat request that would ot
 ``429`` (with ``Retry-After``; Gemini's body also carries a ``RetryInfo``), ``500``, ``slow``
 (sleep, then answer normally), ``truncated`` (status 200, the body cut in half) and ``empty``
 (status 200 with nothing to read: OpenAI ``choices: []``, Anthropic ``content: []``, Gemini no
-``candidates``). With `max_faults` the server stops injecting after that many faults (so a
-test can make the first episode fail and the rest succeed). Requests that fail anyway (4xx, or
-a baseline error) never draw, so the fault sequence depends only on the order of well-formed
-requests. `BaselineServer.stats()` counts
-requests and injected faults.
+``candidates``), and, only when named, ``400`` (a bad request: not retried). With
+`max_faults` the server stops injecting after that many faults (so a test can make the first
+episode fail and the rest succeed). Requests that fail anyway (4xx, or a baseline error) never
+draw, so the fault sequence depends only on the order of well-formed requests. With
+`vary_replies` every reply gets a note with a counter and the clock, like a model sampled at a
+temperature above 0. `BaselineServer.stats()` counts requests and injected faults.
 """
 
 from __future__ import annotations
@@ -80,7 +81,10 @@ SERVER_HEADER = "hintbench-baseline"
 FIXED_DATE = "Thu, 01 Jan 1970 00:00:00 GMT"
 SYSTEM_FINGERPRINT = "hintbench-baseline"
 MODEL_IDS: tuple[str, ...] = tuple(f"baseline-{k}" for k in KINDS)
-FAULT_KINDS: tuple[str, ...] = ("429", "500", "slow", "truncated", "empty")
+# Retryable faults; "all" means these. A 400 (not retried: the episode ends `error`) is only
+# injected when named.
+RETRYABLE_FAULT_KINDS: tuple[str, ...] = ("429", "500", "slow", "truncated", "empty")
+FAULT_KINDS: tuple[str, ...] = (*RETRYABLE_FAULT_KINDS, "400")
 MAX_BODY_BYTES = 64 * 1024 * 1024
 _DATA_URL = re.compile(r"data:(?P<mime>[\w.+-]+/[\w.+-]+)?(?P<params>(?:;[^,;]*)*),(?P<data>.*)\Z",
                        re.S)
@@ -159,7 +163,7 @@ class FaultConfig:
 
     rate: float = 0.0
     seed: int = 0
-    kinds: tuple[str, ...] = FAULT_KINDS
+    kinds: tuple[str, ...] = RETRYABLE_FAULT_KINDS
     retry_after_cap: int = 1  # seconds; the Retry-After value of a 429
     slow_s: float = 3.0
     max_faults: int | None = None  # stop injecting after this many faults (None: never stop)
@@ -183,10 +187,10 @@ class FaultConfig:
 
     @staticmethod
     def parse_kinds(text: str) -> tuple[str, ...]:
-        """`"429,slow"` -> ("429", "slow"); "all" or "" -> every kind."""
+        """`"429,slow"` -> ("429", "slow"); "all" or "" -> every retryable kind."""
         items = tuple(k.strip() for k in text.split(",") if k.strip())
         if not items or items == ("all",):
-            return FAULT_KINDS
+            return RETRYABLE_FAULT_KINDS
         return items
 
 
@@ -251,6 +255,7 @@ class RequestContext:
     path: str
     params: dict[str, str]  # the route pattern's named groups
     body: bytes
+    headers: dict[str, str] = field(default_factory=dict)  # lower-cased names
 
 
 class ChatProtocol:
@@ -780,6 +785,15 @@ def chat_endpoint(protocol: ChatProtocol) -> Callable[[BaselineServer, RequestCo
             return _error_response(protocol, exc)
         fault = server.faults.draw()
         cfg = server.faults.config
+        if server.vary_replies:
+            reply = server.varied(reply)
+        if server.reply_hook is not None:  # tests: echo a header, plant bytes, grow a reply
+            try:
+                reply = server.reply_hook(reply, ctx)
+            except HttpError as exc:  # or answer with an error of the test's choosing
+                return _error_response(protocol, exc)
+        if fault == "400":
+            return _error_response(protocol, HttpError(400, "Bad request (injected fault)."))
         if fault == "429":
             return _error_response(protocol, protocol.rate_limit_error(cfg.retry_after_cap))
         if fault == "500":
@@ -939,7 +953,8 @@ class _Handler(BaseHTTPRequestHandler):
                         protocol = route.protocol
                     continue
                 protocol = route.protocol
-                ctx = RequestContext(self.command, path, m.groupdict(), body)
+                ctx = RequestContext(self.command, path, m.groupdict(), body,
+                                     {k.lower(): v for k, v in self.headers.items()})
                 response = route.handler(owner, ctx)
                 break
             else:
@@ -1010,7 +1025,10 @@ class BaselineServer:
     """The server: `start()` serves in a daemon thread and returns the OpenAI base URL."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0, *, faults: FaultConfig | None = None,
-                 verbose: bool = False, allow_non_loopback: bool = False) -> None:
+                 verbose: bool = False, allow_non_loopback: bool = False,
+                 vary_replies: bool = False,
+                 reply_hook: Callable[[ModelReply, RequestContext], ModelReply] | None = None,
+                 ) -> None:
         if not is_loopback(host) and not allow_non_loopback:
             raise ServeError(f"host {host!r} is not a loopback address; the baseline server is "
                              "meant for this machine only (pass --allow-non-loopback to override)")
@@ -1020,11 +1038,28 @@ class BaselineServer:
         self.requested_port = port
         self.verbose = verbose
         self.faults = FaultInjector(faults)
+        # Like a real model at temperature > 0: the same request gets different bytes each
+        # time (the path stays the baseline's), so a re-recorded episode leaves other exchanges.
+        self.vary_replies = vary_replies
+        self.reply_hook = reply_hook
+        self._replies = 0
+        self._replies_lock = threading.Lock()
         self._httpd: _HTTPServer | None = None
         self._thread: threading.Thread | None = None
         self._stopping = threading.Event()
         self._conn_lock = threading.Lock()
         self._connections: set[socket.socket] = set()
+
+    def varied(self, reply: ModelReply) -> ModelReply:
+        """The reply with a note that depends on a counter and the clock."""
+        import time
+
+        with self._replies_lock:
+            self._replies += 1
+            n = self._replies
+        note = f"\n\n(reply {n}, {time.monotonic_ns()} ns)"
+        return ModelReply(reply.text + note, reply.usage, reply.latency_s, reply.model_reported,
+                          reply.extra)
 
     # lifecycle
 

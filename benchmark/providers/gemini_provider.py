@@ -5,7 +5,8 @@
   root). The SDK sends the key in the `x-goog-api-key` header, never in the URL; cassettes.py
   drops every request header but content-type (and any `key=` query parameter) anyway.
 * Key: from `GOOGLE_API_KEY` or `GEMINI_API_KEY` (GOOGLE_API_KEY wins when both are set, as in
-  the SDK); a loopback `--base-url` and replays get a dummy key.
+  the SDK) for Google's API; a `--base-url` gets a dummy key unless `--api-key-env NAME` names
+  one; replays always do.
 * Body: `contents`, turns with roles `user`/`model` whose parts are `{"text": ...}` followed by
   each PNG as `{"inlineData": {"data": <URL-safe base64>, "mime_type": "image/png"}}` (that
   mixed casing and alphabet are what the SDK writes); `generationConfig` carries `temperature`,
@@ -36,9 +37,9 @@ from benchmark.providers.http_model import (
     Failure,
     HttpChatModel,
     error_message,
+    limit_response_bytes,
     make_reply,
     reraise_replay_mismatch,
-    resolve_api_key,
     short,
 )
 from benchmark.providers.retry import is_retryable_status
@@ -149,10 +150,8 @@ class GeminiModel(HttpChatModel):
 
     provider = "gemini"
     default_base_url = GEMINI_DEFAULT_BASE
-
-    def _resolve_key(self) -> str:
-        return resolve_api_key(KEY_VARIABLES, self.base_url, replay=self.replay,
-                               what="Gemini-compatible")
+    key_variables = KEY_VARIABLES
+    server_kind = "Gemini-compatible"
 
     def _make_client(self, api_key: str) -> Any:
         import httpx2
@@ -218,4 +217,5 @@ def _client(api_key: str, base_url: str, timeout_s: float) -> Any:
     if not isinstance(transport, httpx2.Client):  # vcrpy must see (and replay) every request
         raise BadInputError(f"google-genai chose a {type(transport).__module__} client, not "
                             "httpx2: unset GOOGLE_GENAI_HTTP_CLIENT (or set it to httpx2)")
+    limit_response_bytes(transport)
     return client

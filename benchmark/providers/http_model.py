@@ -12,15 +12,16 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable
+import zlib
+from collections.abc import Callable, Iterator
 from typing import Any
-from urllib.parse import urlparse
 
 from benchmark.errors import BadInputError
+from benchmark.limits import MAX_BODY_BYTES
 from benchmark.providers.base import ModelReply, ModelRequest, ProviderError
 from benchmark.providers.retry import RetryPolicy, is_retryable_status
-
-DUMMY_KEY = "hintbench-no-key"
+from benchmark.secrets import DUMMY_KEY, redact_secrets, register_secret
+from benchmark.text import clip, valid_unicode
 
 Failure = tuple[str, str, "str | None", bool]  # kind, message, retry_after, retryable
 
@@ -35,11 +36,6 @@ class AttemptHooks:
     def on_final_failure(self, kind: str, body: dict[str, Any], message: str = "") -> None: ...
 
 
-def is_loopback(url: str) -> bool:
-    host = urlparse(url).hostname or ""
-    return host in ("127.0.0.1", "localhost", "::1") or host.startswith("127.")
-
-
 def reraise_replay_mismatch(exc: BaseException) -> None:
     """A replayed request that matches no recorded one surfaces as a connection error."""
     from vcr.errors import CannotOverwriteExistingCassetteException
@@ -51,18 +47,31 @@ def reraise_replay_mismatch(exc: BaseException) -> None:
         cause = cause.__cause__ or cause.__context__
 
 
-def resolve_api_key(variables: tuple[str, ...], base_url: str | None, *, replay: bool,
-                    what: str) -> str:
-    """The key from the first set variable; a dummy for loopback servers and always for replays
-    (a replay talks to a submitter's recorded URL through vcrpy: no real key goes near it)."""
+def resolve_api_key(variables: tuple[str, ...], base_url: str, default_base_url: str, *,
+                    replay: bool, what: str, key_env: str | None = None) -> tuple[str, str | None]:
+    """The key to send and the variable it came from (None for the dummy key).
+
+    * A replay always sends a dummy key: it talks to a submitter's recorded URL through vcrpy,
+      and no real key goes near it.
+    * `key_env` (`--api-key-env NAME`): the key in that variable, sent to whatever URL the run
+      uses. This is the only way a real key reaches a `--base-url`.
+    * The provider's own API (no `--base-url`): the key from its usual variables.
+    * Any other `--base-url` (serve-baseline, llama.cpp, vLLM ...): the dummy key, even when the
+      provider's variable is set, so a local or third-party server never sees that key.
+    """
     if replay:
-        return DUMMY_KEY
+        return DUMMY_KEY, None
+    if key_env:
+        key = os.environ.get(key_env)
+        if not key:
+            raise BadInputError(f"--api-key-env {clip(key_env)}: that variable is not set")
+        return key, key_env
+    if base_url.rstrip("/") != default_base_url.rstrip("/"):
+        return DUMMY_KEY, None
     for var in variables:
         key = os.environ.get(var)
         if key:
-            return key
-    if replay or (base_url and is_loopback(base_url)):
-        return DUMMY_KEY
+            return key, var
     names = " or ".join(variables)
     raise BadInputError(f"set {names} in the environment (keys are never read from flags or "
                         f"files), or point --base-url at a local {what} server")
@@ -74,11 +83,13 @@ class HttpChatModel:
     provider = "abstract"
     default_base_url = ""
     accepts_images = True
+    key_variables: tuple[str, ...] = ()
+    server_kind = ""  # "a local <server_kind> server", in the message for a missing key
 
     def __init__(self, model: str, *, base_url: str | None = None, policy: RetryPolicy | None = None,
                  replay: bool = False, hooks: AttemptHooks | None = None,
                  sleep: Callable[[float], None] = time.sleep,
-                 call_budget: Callable[[], None] | None = None):
+                 call_budget: Callable[[], None] | None = None, key_env: str | None = None):
         self.model = model
         self.name = f"{self.provider}:{model}"
         self.base_url = base_url or self.default_base_url
@@ -89,12 +100,13 @@ class HttpChatModel:
         self.call_budget = call_budget
         self.calls = 0
         self.last_body: dict[str, Any] | None = None
-        self.client = self._make_client(self._resolve_key())
+        key, source = resolve_api_key(self.key_variables, self.base_url, self.default_base_url,
+                                      replay=replay, what=self.server_kind, key_env=key_env)
+        if source is not None:  # an echoed key is redacted wherever a reply is kept
+            register_secret(key)
+        self.client = self._make_client(key)
 
     # --- provided by each provider --------------------------------------------------------
-    def _resolve_key(self) -> str:
-        raise NotImplementedError
-
     def _make_client(self, api_key: str) -> Any:
         raise NotImplementedError
 
@@ -120,11 +132,13 @@ class HttpChatModel:
             self.calls += 1
             self.hooks.before_attempt()
             started = time.monotonic()
-            outcome = self._attempt(request, body)
+            try:
+                outcome = self._attempt(request, body)
+            except BodyTooLarge as exc:  # not retried: a runaway reply would run away again
+                outcome = ("oversize", str(exc), None, False)
             latency = round(time.monotonic() - started, 3)
             if isinstance(outcome, ModelReply):
-                return ModelReply(outcome.text, outcome.usage, None if self.replay else latency,
-                                  outcome.model_reported, outcome.extra)
+                return received_reply(outcome, None if self.replay else latency)
             kind, message, retry_after, retryable = outcome
             last_error = message
             if not retryable or attempt == retries:
@@ -133,6 +147,86 @@ class HttpChatModel:
             self.hooks.discard_attempt()
             self.sleep(self.policy.wait_s(attempt + 1, retry_after))
         raise ProviderError(last_error)
+
+
+class BodyTooLarge(Exception):
+    """A response body beyond MAX_BODY_BYTES (raised while it is read, so nothing larger is
+    ever held in memory, stored by vcrpy or parsed by an SDK)."""
+
+
+class _LimitedStream:
+    """An httpcore response stream that stops once the body, or its gzip-decoded form, passes
+    `limit` bytes (a small compressed body can inflate to gigabytes when vcrpy decodes it)."""
+
+    def __init__(self, stream: Any, limit: int, gzipped: bool):
+        self._stream, self._limit = stream, limit
+        self._inflate = zlib.decompressobj(16 + zlib.MAX_WBITS) if gzipped else None
+
+    def __iter__(self) -> Iterator[bytes]:
+        raw = decoded = 0
+        for chunk in self._stream:
+            raw += len(chunk)
+            if self._inflate is not None:
+                data = chunk
+                while data and decoded <= self._limit:
+                    decoded += len(self._inflate.decompress(data, self._limit + 1))
+                    data = self._inflate.unconsumed_tail
+            if max(raw, decoded) > self._limit:
+                raise BodyTooLarge(f"the response body is larger than {self._limit:,} bytes, the "
+                                   "limit on one reply; nothing of it is kept")
+            yield chunk
+
+    def close(self) -> None:
+        if hasattr(self._stream, "close"):
+            self._stream.close()
+
+
+class _LimitedPool:
+    """Wraps an httpx2 transport's connection pool, below vcrpy's patch of the transport, so
+    every response stream it returns is a `_LimitedStream`."""
+
+    def __init__(self, pool: Any, limit: int):
+        self._pool, self._limit = pool, limit
+
+    def handle_request(self, request: Any) -> Any:
+        response = self._pool.handle_request(request)
+        headers = {k.lower(): v for k, v in response.headers}
+        length = headers.get(b"content-length", b"")
+        if length.isdigit() and int(length) > self._limit:
+            response.close()
+            raise BodyTooLarge(f"the response body is {int(length):,} bytes; the limit on one "
+                               f"reply is {self._limit:,}, and nothing of it is kept")
+        gzipped = headers.get(b"content-encoding", b"").strip().lower() == b"gzip"
+        response.stream = _LimitedStream(response.stream, self._limit, gzipped)
+        return response
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._pool, name)
+
+
+def limit_response_bytes(http_client: Any, limit: int = MAX_BODY_BYTES) -> None:
+    """Make every response that `http_client` (an SDK's httpx2.Client) reads stop at `limit`
+    bytes, raising BodyTooLarge: what `record` stores is then always what `verify` accepts."""
+    transports = [getattr(http_client, "_transport", None),
+                  *(getattr(http_client, "_mounts", None) or {}).values()]
+    for transport in transports:
+        pool = getattr(transport, "_pool", None)
+        if pool is not None and not isinstance(pool, _LimitedPool):
+            transport._pool = _LimitedPool(pool, limit)
+
+
+def received_reply(reply: ModelReply, latency_s: float | None) -> ModelReply:
+    """A reply as hintbench keeps it: every text field valid Unicode (a lone surrogate, such as
+    a JSON "\\ud800", becomes U+FFFD here, so transcripts, the next request of a chat and every
+    page can be written) and any echoed key redacted, as the cassette stores it. The cassette
+    keeps the body's bytes as received; recording and replay both pass through here, so they
+    see the same text."""
+
+    def clean(value: Any) -> Any:
+        return redact_secrets(valid_unicode(value)) if isinstance(value, str) else value
+
+    return ModelReply(clean(reply.text), reply.usage, latency_s, clean(reply.model_reported),
+                      {k: clean(v) for k, v in reply.extra.items()})
 
 
 def call_stainless(sdk: Any, call: Callable[[], Any], timeout_s: float) -> Any:

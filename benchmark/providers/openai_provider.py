@@ -1,10 +1,10 @@
 """`openai:MODEL`: any OpenAI-compatible chat-completions server, through the official SDK.
 
 `--base-url` points it at Ollama, vLLM, llama.cpp, OpenRouter or hintbench's own
-`serve-baseline`. The key comes only from the environment (`OPENAI_API_KEY`); a loopback
-server gets a dummy key. Images go as `image_url` data parts. The SDK's own retries are off
-(`max_retries=0`): hintbench retries itself (see `retry.py`) and tells the recorder to forget
-retried attempts.
+`serve-baseline`. The key comes only from the environment: `OPENAI_API_KEY` for OpenAI's own
+API; a `--base-url` gets a dummy key unless `--api-key-env NAME` names the variable to send.
+Images go as `image_url` data parts. The SDK's own retries are off (`max_retries=0`): hintbench
+retries itself (see `retry.py`) and tells the recorder to forget retried attempts.
 """
 
 from __future__ import annotations
@@ -21,20 +21,14 @@ from benchmark.providers.http_model import (
     Failure,
     HttpChatModel,
     call_stainless,
+    limit_response_bytes,
     make_reply,
-    resolve_api_key,
     short,
 )
 
 __all__ = ["AttemptHooks", "DUMMY_KEY", "OPENAI_DEFAULT_BASE", "OpenAIModel", "request_body"]
 
 OPENAI_DEFAULT_BASE = "https://api.openai.com/v1"
-
-
-def resolve_key(base_url: str | None, *, replay: bool) -> str:
-    """The API key: from OPENAI_API_KEY; a dummy for loopback servers and always for replays."""
-    return resolve_api_key(("OPENAI_API_KEY",), base_url, replay=replay,
-                           what="OpenAI-compatible")
 
 
 def message_payload(m: Message) -> dict[str, Any]:
@@ -66,9 +60,8 @@ class OpenAIModel(HttpChatModel):
 
     provider = "openai"
     default_base_url = OPENAI_DEFAULT_BASE
-
-    def _resolve_key(self) -> str:
-        return resolve_key(self.base_url, replay=self.replay)
+    key_variables = ("OPENAI_API_KEY",)
+    server_kind = "OpenAI-compatible"
 
     def _make_client(self, api_key: str) -> Any:
         import openai
@@ -121,7 +114,7 @@ def _client(api_key: str, base_url: str, timeout_s: float):  # type: ignore[no-u
     store (~50 ms), and vcrpy patches the transport class, so a shared client records fine."""
     import openai
 
-    return openai.OpenAI(
+    client = openai.OpenAI(
         api_key=api_key,
         base_url=base_url,
         max_retries=0,
@@ -129,5 +122,7 @@ def _client(api_key: str, base_url: str, timeout_s: float):  # type: ignore[no-u
         # vcrpy cannot decode zstd or brotli; pin gzip so every cassette can be read back.
         default_headers={"Accept-Encoding": "gzip"},
     )
+    limit_response_bytes(client._client)
+    return client
 
 

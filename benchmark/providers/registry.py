@@ -54,15 +54,16 @@ def make_http_model(name: str, **kwargs: Any) -> Any:
     return getattr(importlib.import_module(module), cls)(model, **kwargs)
 
 
-def make_model(name: str, base_url: str | None = None) -> Any:
-    """Any model: `baseline:*` in-process, or an HTTP provider."""
+def make_model(name: str, base_url: str | None = None, *, key_env: str | None = None) -> Any:
+    """Any model: `baseline:*` in-process, or an HTTP provider (its key from `key_env` when
+    given, see `http_model.resolve_api_key`)."""
     provider, model = split_name(name)
     if provider == "baseline":
         from benchmark.providers.baselines import BaselineModel
 
         return BaselineModel(model)
     if provider in HTTP_PROVIDERS:
-        return make_http_model(name, base_url=base_url)
+        return make_http_model(name, base_url=base_url, key_env=key_env)
     raise BadInputError(
         f"unknown provider {provider!r}; use baseline:straight|greedy|oracle|random, "
         "openai:MODEL, anthropic:MODEL or gemini:MODEL"

@@ -1,0 +1,130 @@
+"""Keys and other secrets: keeping them out of everything hintbench writes, and finding them.
+
+Two halves:
+* **Redaction** (record time). The values of the provider key variables, and any key a model
+  client was given (`register_secret`, e.g. from `--api-key-env NAME`), are replaced by
+  `REDACTED` in every request and response a cassette stores and in every reply the loop keeps,
+  so a server that echoes the key cannot put it into a cassette, a transcript or the site.
+* **Detection** (`verify`'s scan of a submission). `find_secret` looks for what keys look like.
+  JSON is scanned as decoded text as well as raw bytes: a key can hide behind a JSON escape
+  (`\\nsk-proj-...`, where the raw text has `nsk-`, or `\\u0073k-...`), and a JSON string can
+  hold JSON (a request body) whose strings are decoded in turn.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Iterator
+from typing import Any
+
+__all__ = ["DUMMY_KEY", "REDACTED", "SECRET_ENV_VARS", "SECRET_PATTERNS", "find_secret",
+           "json_strings", "redact_secrets", "register_secret"]
+
+SECRET_ENV_VARS = ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "GEMINI_API_KEY", "GOOGLE_API_KEY")
+REDACTED = "REDACTED"
+DUMMY_KEY = "hintbench-no-key"  # what replays and local servers get; never a secret
+_MIN_SECRET_CHARS = 8  # a shorter value would redact ordinary text
+_registered: set[str] = set()
+
+
+def register_secret(value: str) -> None:
+    """Redact `value` too (a key read from a variable named on the command line)."""
+    if value and len(value) >= _MIN_SECRET_CHARS and value != DUMMY_KEY:
+        _registered.add(value)
+
+
+def _secret_values() -> list[str]:
+    values = {os.environ.get(v) or "" for v in SECRET_ENV_VARS} | _registered
+    # Longest first, so a key that contains another is replaced whole.
+    return sorted((v for v in values if len(v) >= _MIN_SECRET_CHARS and v != DUMMY_KEY),
+                  key=lambda v: (-len(v), v))
+
+
+def redact_secrets(text: str) -> str:
+    """`text` with every known key value replaced by REDACTED."""
+    for value in _secret_values():
+        if value in text:
+            text = text.replace(value, REDACTED)
+    return text
+
+
+def redact_json_text(text: str) -> str:
+    """A JSON document's text with known keys redacted in its raw form and, when a key hides
+    behind an escape (`\\u0073k-...`), in its decoded strings too (the document is then
+    re-serialised; a body that is not JSON is redacted as text)."""
+    text = redact_secrets(text)
+    values = _secret_values()
+    if not values:
+        return text
+    try:
+        data = json.loads(text)
+    except (ValueError, RecursionError):
+        return text
+    if not any(v in s for s in json_strings(data) for v in values):
+        return text
+    return json.dumps(_redact_node(data), ensure_ascii=False)
+
+
+def _redact_node(node: Any) -> Any:
+    if isinstance(node, str):
+        return redact_secrets(node)
+    if isinstance(node, list):
+        return [_redact_node(v) for v in node]
+    if isinstance(node, dict):
+        return {redact_secrets(k): _redact_node(v) for k, v in node.items()}
+    return node
+
+
+# What keys look like. A key must not follow a letter or digit (so `hf_` inside a word and a
+# key-shaped tail of a longer token do not count); `\b` is not used, since after a JSON escape
+# such as `\n` the raw text has a letter right before the key.
+_START = r"(?<![A-Za-z0-9])"
+SECRET_PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = (
+    ("an Anthropic key", re.compile(_START + r"sk-ant-[A-Za-z0-9_-]{20,}")),
+    ("an OpenAI key", re.compile(_START + r"sk-(?!ant-)(?:proj-|svcacct-|admin-)?[A-Za-z0-9_-]{20,}")),
+    ("a Google API key", re.compile(_START + r"AIza[0-9A-Za-z_-]{30,}")),
+    ("an AWS access key", re.compile(_START + r"(?:AKIA|ASIA)[0-9A-Z]{16}(?![0-9A-Za-z])")),
+    ("a GitHub token", re.compile(_START + r"(?:gh[pousr]_[A-Za-z0-9]{36,}|github_pat_[A-Za-z0-9_]{22,})")),
+    ("a Hugging Face token", re.compile(r"(?<![A-Za-z0-9_])hf_[A-Za-z0-9]{30,}")),
+    # The dummy key that replays and local servers get is not a secret, echoed or not.
+    ("a bearer token", re.compile(_START + r"(?i:bearer)\s+(?!" + re.escape(DUMMY_KEY)
+                                  + r"(?![A-Za-z0-9._~+/=-]))[A-Za-z0-9._~+/=-]{16,}")),
+    ("a cookie", re.compile(r"(?i)" + _START + r"(?:set-)?cookie[\"']?\s*[:=]\s*[\"']?[^\s\"']{4,}")),
+    ("an API-key header", re.compile(r"(?i)[\"'](?:authorization|x-api-key|x-goog-api-key)[\"']\s*:")),
+    ("a key in a URL", re.compile(r"[?&]key=[A-Za-z0-9_-]{8,}")),
+)
+
+
+def find_secret(text: str) -> tuple[str, str] | None:
+    """(what it looks like, the match) of the first secret-looking text, or None."""
+    for what, pattern in SECRET_PATTERNS:
+        m = pattern.search(text)
+        if m:
+            return what, m.group(0)
+    return None
+
+
+_MAX_DEPTH = 8  # JSON inside a JSON string inside ...: deeper than any exchange
+
+
+def json_strings(node: Any, depth: int = 0) -> Iterator[str]:
+    """Every string of a decoded JSON document, keys included; a string that is itself a JSON
+    object or array (a request body) is decoded and walked too."""
+    if isinstance(node, str):
+        yield node
+        head = node.lstrip()[:1]
+        if head in ("{", "[") and depth < _MAX_DEPTH:
+            try:
+                inner = json.loads(node)
+            except (ValueError, RecursionError):
+                return
+            yield from json_strings(inner, depth + 1)
+    elif isinstance(node, list):
+        for v in node:
+            yield from json_strings(v, depth)
+    elif isinstance(node, dict):
+        for k, v in node.items():
+            yield k
+            yield from json_strings(v, depth)
