@@ -303,7 +303,13 @@ def cassette_refs(path: Path) -> list[str]:
 
 def request_image_digests(blob: Path) -> list[str]:
     """The image digests one stored exchange's *request* shows (its response is only text)."""
-    data = read_gz_json(blob)
+    raw = read_gz(blob)
+    if IMAGE_REF.encode() not in raw:  # most exchanges carry no image: no need to parse
+        return []
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeError, ValueError, RecursionError) as exc:
+        raise CassetteError(f"{blob}: not valid JSON ({exc})") from None
     request = data.get("request") if isinstance(data, dict) else None
     body = request.get("body") if isinstance(request, dict) else None
     return _IMAGE_DIGEST.findall(body) if isinstance(body, str) else []

@@ -81,24 +81,37 @@ def _redact_node(node: Any) -> Any:
 # key-shaped tail of a longer token do not count); `\b` is not used, since after a JSON escape
 # such as `\n` the raw text has a letter right before the key.
 _START = r"(?<![A-Za-z0-9])"
-SECRET_PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = (
-    ("an Anthropic key", re.compile(_START + r"sk-ant-[A-Za-z0-9_-]{20,}")),
-    ("an OpenAI key", re.compile(_START + r"sk-(?!ant-)(?:proj-|svcacct-|admin-)?[A-Za-z0-9_-]{20,}")),
-    ("a Google API key", re.compile(_START + r"AIza[0-9A-Za-z_-]{30,}")),
-    ("an AWS access key", re.compile(_START + r"(?:AKIA|ASIA)[0-9A-Z]{16}(?![0-9A-Za-z])")),
-    ("a GitHub token", re.compile(_START + r"(?:gh[pousr]_[A-Za-z0-9]{36,}|github_pat_[A-Za-z0-9_]{22,})")),
-    ("a Hugging Face token", re.compile(r"(?<![A-Za-z0-9_])hf_[A-Za-z0-9]{30,}")),
+_PATTERNS: tuple[tuple[str, str], ...] = (
+    ("an Anthropic key", _START + r"sk-ant-[A-Za-z0-9_-]{20,}"),
+    ("an OpenAI key", _START + r"sk-(?!ant-)(?:proj-|svcacct-|admin-)?[A-Za-z0-9_-]{20,}"),
+    ("a Google API key", _START + r"AIza[0-9A-Za-z_-]{30,}"),
+    ("an AWS access key", _START + r"(?:AKIA|ASIA)[0-9A-Z]{16}(?![0-9A-Za-z])"),
+    ("a GitHub token", _START + r"(?:gh[pousr]_[A-Za-z0-9]{36,}|github_pat_[A-Za-z0-9_]{22,})"),
+    ("a Hugging Face token", r"(?<![A-Za-z0-9_])hf_[A-Za-z0-9]{30,}"),
     # The dummy key that replays and local servers get is not a secret, echoed or not.
-    ("a bearer token", re.compile(_START + r"(?i:bearer)\s+(?!" + re.escape(DUMMY_KEY)
-                                  + r"(?![A-Za-z0-9._~+/=-]))[A-Za-z0-9._~+/=-]{16,}")),
-    ("a cookie", re.compile(r"(?i)" + _START + r"(?:set-)?cookie[\"']?\s*[:=]\s*[\"']?[^\s\"']{4,}")),
-    ("an API-key header", re.compile(r"(?i)[\"'](?:authorization|x-api-key|x-goog-api-key)[\"']\s*:")),
-    ("a key in a URL", re.compile(r"[?&]key=[A-Za-z0-9_-]{8,}")),
+    ("a bearer token", _START + r"(?i:bearer)\s+(?!" + re.escape(DUMMY_KEY)
+     + r"(?![A-Za-z0-9._~+/=-]))[A-Za-z0-9._~+/=-]{16,}"),
+    ("a cookie", _START + r"(?i:(?:set-)?cookie)[\"']?\s*[:=]\s*[\"']?[^\s\"']{4,}"),
+    ("an API-key header", r"[\"'](?i:authorization|x-api-key|x-goog-api-key)[\"']\s*:"),
+    ("a key in a URL", r"[?&]key=[A-Za-z0-9_-]{8,}"),
 )
+SECRET_PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = tuple(
+    (what, re.compile(pattern)) for what, pattern in _PATTERNS)
+# Every secret above starts with one of these (case aside), and a key hidden behind a JSON
+# escape shows one of them raw, or a \u escape: one cheap scan decides whether to look closer.
+_CANDIDATE = re.compile(r"(?i)sk-|aiza|akia|asia|gh[pousr]_|github_pat_|hf_|bearer|cookie"
+                        r"|authorization|x-api-key|x-goog-api-key|key=|\\u")
+
+
+def may_hide_a_secret(raw: str) -> bool:
+    """False when neither `raw` nor its JSON-decoded strings can hold a secret."""
+    return _CANDIDATE.search(raw) is not None
 
 
 def find_secret(text: str) -> tuple[str, str] | None:
     """(what it looks like, the match) of the first secret-looking text, or None."""
+    if not may_hide_a_secret(text):
+        return None
     for what, pattern in SECRET_PATTERNS:
         m = pattern.search(text)
         if m:

@@ -173,11 +173,11 @@ def scan_secrets(folder: Path) -> None:
     """Look for what keys look like (`secrets.find_secret`) in every file: in its raw text and,
     for JSON, in every decoded string (and in JSON held inside a string), so that no escape
     hides a key."""
-    from benchmark.secrets import find_secret, json_strings
+    from benchmark.secrets import find_secret, json_strings, may_hide_a_secret
 
     for rel, text in _texts(folder):
         found = find_secret(text)
-        if found is None and rel.endswith((".json", ".json.gz")):
+        if found is None and rel.endswith((".json", ".json.gz")) and may_hide_a_secret(text):
             try:
                 doc = json.loads(text.encode("latin-1").decode("utf-8", "replace"))
             except (ValueError, RecursionError):
