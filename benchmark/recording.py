@@ -316,7 +316,7 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
                out: Path, jobs: int = 1, resume: bool = False, max_calls: int | None = None,
                policy: RetryPolicy | None = None,
                progress: Callable[[int, int], None] | None = None,
-               key_env: str | None = None) -> dict[str, Any]:
+               key_env: str | None = None, served_by: str | None = None) -> dict[str, Any]:
     """Record (or resume recording) a run into `cassettes/<run_id>/`; transcripts go to `out`.
     The key comes from `key_env` when given (see `http_model.resolve_api_key`)."""
     from benchmark.cassettes import cassette_path
@@ -344,6 +344,7 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
                                 "same flags to --resume, or a new --run-id")
         previous = {(e["problem"], e["trial"]): e for e in old["episodes"]}
         reported = set(old.get("recording", {}).get("models_reported", []))
+        served_by = served_by or old.get("recording", {}).get("served_by")
         # A resumed recording keeps its manifest, and only continues where nothing that can
         # change a request has changed since it started.
         check_versions(old, folder)
@@ -371,6 +372,8 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
     recording = {"run_id": run_id, "model_sent": model, "models_reported": sorted(reported),
                  "base_url": base_url, "retry_policy": policy.to_json(), "problem_files": files,
                  "cassette_format": 1}
+    if served_by:  # who served the model, as the recorder says (shown on the site; unchecked)
+        recording["served_by"] = clip(served_by, 60)
 
     def write(status: str, results: Any = None) -> dict[str, Any]:
         ordered = [summaries[(j.problem_id, j.trial)] for j in jobs_list

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -350,7 +351,14 @@ def _verify_run(folder: Path, *, jobs: int, out: Path | None) -> dict[str, Any]:
     check_problems(folder, doc)
     check_references(folder, doc)
     check_bodies(folder)
-    replay_run(folder, out=out, jobs=jobs)
+    from benchmark import verify_cache
+
+    staging = verify_cache.staging_dir()
+    try:
+        replay_run(folder, out=staging, jobs=jobs)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
     warnings = []
     rec = doc.get("recording", {})
     reported = [m for m in rec.get("models_reported", []) if m != rec.get("model_sent")]
@@ -368,7 +376,14 @@ def _verify_run(folder: Path, *, jobs: int, out: Path | None) -> dict[str, Any]:
     }
     write_text_atomic(folder / VERIFICATION_JSON,
                       json.dumps(verification, indent=1, sort_keys=True) + "\n")
-    return {**verification, "warnings": warnings}
+    # The pass is kept where no submission can write (see verify_cache): the site and
+    # `replay --reuse` read it, and the replay's transcripts with it.
+    entry = verify_cache.store(folder, doc, {**verification, "warnings": warnings}, staging)
+    if out is not None:
+        if out.exists():
+            shutil.rmtree(out)
+        shutil.copytree(entry.replay_dir, out)
+    return {**verification, "warnings": warnings, "replay_dir": str(entry.replay_dir)}
 
 
 __all__ = ["UNLISTED", "VerifyError", "verify_run"]

@@ -3,21 +3,32 @@
 Profiles (choose with HYPOTHESIS_PROFILE):
   ci   (default) derandomized, a fixed number of examples, no deadline, no example database,
        so every run of the suite tries the same cases and takes about the same time;
-  dev  random, many more examples, for hunting bugs locally.
+  dev  random, many more examples, for hunting bugs locally;
+  mutation  derandomized with fewer examples (tools/mutation.sh).
 """
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 # `import shapes` / `import strategies` work whether or not tests/ is a package.
 TESTS_DIR = Path(__file__).resolve().parent
 if str(TESTS_DIR) not in sys.path:
     sys.path.insert(0, str(TESTS_DIR))
+
+# The verification cache (benchmark/verify_cache.py) of the tests is their own, never the user's,
+# and goes when they end; subprocesses the tests start inherit it.
+_CACHE = tempfile.mkdtemp(prefix="hintbench-test-cache-")
+os.environ["HINTBENCH_CACHE_DIR"] = _CACHE
+atexit.register(shutil.rmtree, _CACHE, True)
 
 settings.register_profile(
     "ci",
@@ -35,4 +46,41 @@ settings.register_profile(
     print_blob=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
+# tools/mutation.sh: derandomized like ci, fewer examples, so each mutant's run stays short.
+settings.register_profile(
+    "mutation",
+    derandomize=True,
+    max_examples=30,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+# --- the runs and the site the site tests share (built once a session: recording and
+# verifying them takes a while) ------------------------------------------------------------
+
+
+@pytest.fixture(scope="session")
+def site_runs(tmp_path_factory):  # type: ignore[no-untyped-def]
+    from site_runs import make_runs
+
+    return make_runs(tmp_path_factory.mktemp("site-runs"))
+
+
+@pytest.fixture(scope="session")
+def site_sources(site_runs):  # type: ignore[no-untyped-def]
+    from benchmark.site.collect import collect_runs
+
+    tmp = site_runs["tmp"]
+    return collect_runs([tmp / "cassettes", tmp / "local", site_runs["tampered"]])
+
+
+@pytest.fixture(scope="session")
+def built_site(site_sources, tmp_path_factory):  # type: ignore[no-untyped-def]
+    from benchmark.site.build import build_site
+
+    out = tmp_path_factory.mktemp("site") / "_site"
+    build_site(site_sources, out)
+    return out

@@ -208,3 +208,86 @@ def degenerate_cases(draw, max_obstacles: int = MAX_OBSTACLES):
         else:
             pts.append(draw(aimed_point(problem, pts[-1] if pts else None)))
     return problem, tuple(pts)
+
+
+# --- raw polygons for the independent reference (tests/reference_checker.py) ------------------
+
+
+def _angle_key(v: tuple[int, int]) -> tuple[int, Fraction]:
+    """An exact sort key for a vector's direction, counter-clockwise from the +x axis: the
+    half-plane ([0, pi) or [pi, 2 pi)), then -cot(angle), which grows with the angle within a
+    half (the half's first direction, along the x axis, comes first)."""
+    dx, dy = v
+    half = 0 if (dy > 0 or (dy == 0 and dx > 0)) else 1
+    return (half, Fraction(-(10**9)) if dy == 0 else Fraction(-dx, dy))
+
+
+@st.composite
+def raw_convex_polygons(draw, min_vertices: int = 3, max_vertices: int = 18, lo: int = 0,
+                        hi: int = 20, size: int = 6):
+    """Vertex lists of convex polygons, exactly as a user could write them: 3 to `max_vertices`
+    vertices, counter-clockwise or clockwise, sometimes with collinear vertices (two edges in
+    the same direction, or an edge split at a point), coordinates with one decimal place.
+
+    Built from edge vectors sorted by direction and closed by the vector that makes them sum to
+    zero, so every vertex is in convex position (see docs of `Polygon.from_vertices`)."""
+    k = draw(st.integers(min_vertices - 1, max_vertices - 1))
+    vec = st.tuples(st.integers(-size, size), st.integers(-size, size)).filter(lambda v: v != (0, 0))
+    vectors = draw(st.lists(vec, min_size=k, max_size=k))
+    sx, sy = sum(v[0] for v in vectors), sum(v[1] for v in vectors)
+    if (sx, sy) != (0, 0):
+        vectors.append((-sx, -sy))
+    vectors.sort(key=_angle_key)
+    # Same-direction neighbours are kept (collinear vertices); a zero-area result is redrawn.
+    cx, cy = draw(decimals(lo, hi, 1)), draw(decimals(lo, hi, 1))
+    unit = Fraction(1, 10)
+    pts: list[Point] = []
+    x, y = cx, cy
+    for dx, dy in vectors:
+        pts.append((x, y))
+        x, y = x + dx * unit, y + dy * unit
+    if draw(st.booleans()) and len(pts) < max_vertices:  # split one edge: a collinear vertex
+        i = draw(st.integers(0, len(pts) - 1))
+        a, b = pts[i], pts[(i + 1) % len(pts)]
+        mid = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+        if all(c.denominator in (1, 2, 4, 5, 10, 20) for c in mid):
+            pts.insert(i + 1, mid)
+    area2 = sum((pts[i][0] * pts[(i + 1) % len(pts)][1] - pts[(i + 1) % len(pts)][0] * pts[i][1]
+                 for i in range(len(pts))), Fraction(0))
+    if area2 == 0 or len(set(pts)) != len(pts):  # all edges on one line: a triangle instead
+        pts = [(cx, cy), (cx + 1, cy), (cx, cy + 1)]
+    if draw(st.booleans()):
+        pts.reverse()  # clockwise, as a user may write it
+    if draw(st.booleans()):  # start anywhere on the cycle
+        r = draw(st.integers(0, len(pts) - 1))
+        pts = pts[r:] + pts[:r]
+    return pts
+
+
+@st.composite
+def reference_cases(draw, max_obstacles: int = 4, max_vertices: int = 18):
+    """(spec, problem, path): raw vertex lists, the problem loaded from them (the loader
+    normalises orientation), and a path aimed at the problem's vertices and edges."""
+    from reference_checker import Spec
+
+    init = draw(raw_convex_polygons(3, 8, 0, 3, 2))
+    goal = draw(raw_convex_polygons(3, 8, 16, 19, 2))
+    obstacles = draw(st.lists(raw_convex_polygons(3, max_vertices, 2, 18, 6), min_size=0,
+                              max_size=max_obstacles))
+    workspace = draw(st.sampled_from([
+        [(-4, -4), (24, -4), (24, 24), (-4, 24)],
+        [(24, 24), (24, -4), (-4, -4), (-4, 24)],  # clockwise
+        [(0, -4), (20, -4), (24, 0), (24, 20), (20, 24), (0, 24), (-4, 20), (-4, 0)],
+        [(-4, -4), (10, -4), (24, -4), (24, 24), (-4, 24)],  # a collinear vertex
+    ]))
+    exact_ws = [(Fraction(x), Fraction(y)) for x, y in workspace]
+    data = {"schema_version": 1, "id": "reference", "suite": "random", "name": "reference",
+            "init": _as_doc(init), "goal": _as_doc(goal),
+            "obstacles": [_as_doc(o) for o in obstacles], "workspace": _as_doc(exact_ws)}
+    problem = problem_from_dict(data, "<reference case>")
+    spec = Spec(tuple(init), tuple(goal), tuple(exact_ws), tuple(tuple(o) for o in obstacles))
+    n = draw(st.integers(1, MAX_WAYPOINTS))
+    pts: list[Point] = []
+    while len(pts) < n:
+        pts.append(draw(aimed_point(problem, pts[-1] if pts else None)))
+    return spec, problem, tuple(pts)

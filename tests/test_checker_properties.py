@@ -13,6 +13,7 @@ from fractions import Fraction
 from unittest import mock
 
 import pytest
+from engines import ENGINES
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from shapes import (
@@ -39,8 +40,6 @@ from benchmark.geometry.polygon import (
     cross,
     segment_intersects_polygon,
 )
-
-ENGINES = ("exact", "z3")
 
 
 def on_segment(a: Point, b: Point, p: Point) -> bool:

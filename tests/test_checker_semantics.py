@@ -14,6 +14,7 @@ from decimal import Decimal
 from fractions import Fraction
 
 import pytest
+from engines import ENGINES
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from shapes import SQUARE_OBSTACLE, box, make_path, make_problem, simple_problem
@@ -24,8 +25,6 @@ from benchmark.checker.verdict import segments_of
 from benchmark.errors import BadInputError, PathError
 from benchmark.geometry.numbers import parse_exact
 from benchmark.geometry.polygon import contains_point, cross, point_on
-
-ENGINES = ("exact", "z3")
 
 
 @pytest.fixture(params=ENGINES)

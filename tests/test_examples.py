@@ -252,3 +252,15 @@ def test_the_readme_parser_reads_transcripts():
 def test_shown_output_matches_whatever_the_spacing():
     assert re.search(expected_pattern("Overall  80 100 ... 4.6"), " Overall      80  100  2.2  4.6")
     assert not re.search(expected_pattern("Overall 80 100"), "Overall 81 100")
+
+
+def test_the_ci_workflow_runs_only_the_readmes_commands():
+    """The GitHub workflow (pull requests and main) calls the README's two commands and
+    nothing else, so `.ci/run` locally proves what it does."""
+    workflow = (ROOT / ".github" / "workflows" / "ci.yml").read_text(encoding="utf-8")
+    runs = [line.split("run:", 1)[1].strip() for line in workflow.splitlines()
+            if line.strip().startswith("run:")]
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert runs and set(runs) <= {"bash tools/test.sh", "bash tools/main.sh"}
+    assert all(cmd in readme for cmd in runs)
+    assert "pull_request" in workflow and "deploy-pages" in workflow

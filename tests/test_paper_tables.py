@@ -61,7 +61,9 @@ def test_models_have_a_canonical_key_and_the_name_as_printed():
     models = {c.model for x in t.tables[:3] for c in x.columns}
     assert models == {"gemini-1.5-pro-001", "gpt-4o-2024-08-06", "claude-3-5-sonnet-20240620"}
     (ft,) = t.by_id("fine_tuning").columns
-    assert ft.fine_tuned and ft.base_model == "gpt-4o-2024-08-06" and ft.model.startswith("ft:")
+    # No invented model id: the paper gives none for its fine-tuned model.
+    assert ft.fine_tuned and ft.base_model == "gpt-4o-2024-08-06"
+    assert ft.model == "GPT-4o, fine-tuned (paper)" and not ft.model.startswith("ft:")
 
 
 # --- known answers ----------------------------------------------------------------------------
@@ -73,7 +75,7 @@ def test_models_have_a_canonical_key_and_the_name_as_printed():
     ("all_hints", "maze", "gemini-1.5-pro-001", (10, 20.1, 13.0)),
     ("all_hints", "5 Obs", "claude-3-5-sonnet-20240620", (15, 2.33, 8.0)),
     ("vision_results", "4 Obs", "gpt-4o-2024-08-06", (10, 2.0, 5.0)),
-    ("fine_tuning", "diagonal-wall", "ft:gpt-4o-2024-08-06", (30, 10.7, 4.0)),
+    ("fine_tuning", "diagonal-wall", "GPT-4o, fine-tuned (paper)", (30, 10.7, 4.0)),
 ])
 def test_known_cells(table, row, model, expected):
     cell = load_tables().by_id(table).cell(row, model)
@@ -126,7 +128,7 @@ def test_table_iv_obstacle_rows_repeat_table_iii_gemini():
     t3, t4 = load_tables().by_id("vision_results"), load_tables().by_id("fine_tuning")
     for k in range(2, 6):
         a = t3.cell(f"{k} Obs", "gemini-1.5-pro-001")
-        b = t4.cell(f"{k} Obs", "ft:gpt-4o-2024-08-06")
+        b = t4.cell(f"{k} Obs", "GPT-4o, fine-tuned (paper)")
         assert a is not None and b is not None
         assert (a.s_pct, a.N, a.PL) == (b.s_pct, b.N, b.PL)
         assert "table-iv-repeats-iii" in b.caveats

@@ -13,28 +13,15 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from click.testing import CliRunner
+from site_runs import EVIL, PROBLEMS
 
-from benchmark.cli import cli
 from benchmark.errors import BadInputError
 from benchmark.loop import run_episode
-from benchmark.providers.baseline_server import BaselineServer
-from benchmark.providers.registry import make_model
-from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run
 from benchmark.runs.config import PRESETS, RunConfig
 from benchmark.runs.rundir import execute_run
-from benchmark.sealing import run_hash
-from benchmark.site import collect
+from benchmark.sealing import run_hash, seal_run
 from benchmark.site.build import build_site, make_environment
-from benchmark.site.collect import MARKER, collect_runs
-from benchmark.site.stats import holm, mcnemar_exact, pair_episodes, tie_groups
-
-PROBLEMS = ("easy", "maze", "rand-k1-00", "rand-k3-07")
-FAST = RetryPolicy(backoff_base_s=0.01, backoff_max_s=0.02, retry_after_cap_s=0.02, timeout_s=2)
-EVIL = "<script>alert(1)</script> and <img src=x onerror=alert(2)>"
-FT_REF = {"dataset": "ft-test", "sha256": "ab" * 32}
-
+from benchmark.site.collect import collect_runs
 
 # --- a tiny HTML reader ---------------------------------------------------------------------
 
@@ -97,148 +84,142 @@ def page(path: Path) -> Page:
 # --- fixtures -------------------------------------------------------------------------------
 
 
-def _local_run(folder: Path, model: str, preset: str) -> Path:
-    config = RunConfig(model=model, problems=PROBLEMS, trials=2, max_feedback=3,
-                       hints=PRESETS[preset], preset=preset)
-    agent = make_model(model)
-    execute_run(config, folder, lambda p, t: run_episode(p, config, agent, t).transcript)
-    return folder
+@pytest.fixture(scope="module")
+def runs(site_runs) -> dict[str, Path]:
+    return site_runs
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory) -> dict[str, Path]:
-    tmp = tmp_path_factory.mktemp("runs")
-    greedy = _local_run(tmp / "local" / "greedy-all", "baseline:greedy", "all")
-    oracle = _local_run(tmp / "local" / "oracle-text", "baseline:oracle", "text")
-    # A model's response with markup in it: it must be shown as text, never interpreted.
-    episode = greedy / "episodes" / "easy" / "trial-0.json"
-    doc = json.loads(episode.read_text())
-    doc["turns"][0]["response"] = EVIL + "\n" + doc["turns"][0]["response"]
-    doc["turns"][0]["model_reported"] = "<script>alert(3)</script>"
-    episode.write_text(json.dumps(doc, indent=2, sort_keys=True))
-    # The same run again, marked fine-tuned: identical outcomes, and Table IV beside it.
-    ft = tmp / "local" / "oracle-text-ft"
-    shutil.copytree(oracle, ft)
-    run_json = json.loads((ft / "run.json").read_text())
-    run_json["config"]["fine_tuned_on"] = FT_REF
-    (ft / "run.json").write_text(json.dumps(run_json, indent=2, sort_keys=True))
-    # A recorded run through the real SDK and cassettes, verified by its hash.
-    config = RunConfig(model="openai:baseline-greedy", problems=("easy", "rand-k1-00"),
-                       trials=2, max_feedback=2, hints=PRESETS["all"], preset="all")
-    with BaselineServer() as server:
-        record_run(config, run_id="rec", base_url=server.start(), cassettes=tmp / "cassettes",
-                   out=tmp / "transcripts", policy=FAST)
-    recorded = tmp / "cassettes" / "rec"
-    (recorded / "verification.json").write_text(json.dumps({"run_hash": run_hash(recorded)}))
-    return {"greedy": greedy, "oracle": oracle, "ft": ft, "recorded": recorded, "tmp": tmp}
+def sources(site_sources):
+    return site_sources
 
 
 @pytest.fixture(scope="module")
-def sources(runs):
-    return collect_runs([runs["recorded"], runs["tmp"] / "local"], replays=runs["tmp"] / "rp")
-
-
-@pytest.fixture(scope="module")
-def site(sources, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("site") / "_site"
-    build_site(sources, out)
-    return out
+def site(built_site) -> Path:
+    return built_site
 
 
 def _episode_pages(site: Path, run_id: str) -> list[Path]:
     return sorted((site / "runs" / run_id).glob("*/trial-*.html"))
 
 
-# --- collecting runs ------------------------------------------------------------------------
+def _board(site: Path) -> dict[str, Any]:
+    return json.loads((site / "leaderboard.json").read_text())
 
 
-def test_statuses_and_the_replay_marker(sources, runs):
+def _track(board: dict[str, Any], suite: str, standard: bool) -> list[dict[str, Any]]:
+    return [t for t in board["tracks"] if t["suite"] == suite and t["standard"] == standard]
+
+
+# --- collecting runs: statuses are earned in the build -----------------------------------------
+
+
+def test_statuses_are_earned_by_this_builds_verification(sources, runs):
     by_name = {s.path.name: s for s in sources}
-    assert by_name["rec"].status == "verified" and by_name["rec"].kind == "recorded"
+    for name in ("rec", "acme-standard", "zeta-standard", "acme-custom"):
+        assert by_name[name].status == "verified" and by_name[name].kind == "recorded", name
+        assert by_name[name].run_dir is not None
     assert {by_name[n].status for n in ("greedy-all", "oracle-text", "oracle-text-ft")} == \
         {"local"}
-    replay = runs["tmp"] / "rp" / "replay-rec"
-    marker = json.loads((replay / MARKER).read_text())
-    assert marker["run_hash"] == run_hash(runs["recorded"]) == by_name["rec"].run_hash
-    assert len(list((replay / "episodes").glob("*/trial-*.json"))) == 4
+    tampered = by_name["acme-tampered"]
+    assert tampered.status == "failed" and tampered.run_dir is None
+    assert "acme-tampered" in tampered.failure
+    assert (runs["tampered"] / "verification.json").exists()  # a receipt, never a status
 
 
-def test_a_matching_replay_is_reused_and_a_changed_run_is_replayed(runs, tmp_path, monkeypatch):
-    calls = []
+def test_a_cached_pass_is_reused_and_a_changed_run_is_verified_again(runs, tmp_path,
+                                                                       monkeypatch):
+    import benchmark.verify as verify
 
     def refuse(*args, **kwargs):  # type: ignore[no-untyped-def]
-        calls.append(args)
-        raise AssertionError("replayed although the hash matches")
+        raise AssertionError("verified again although the cache holds this exact run")
 
-    monkeypatch.setattr("benchmark.recording.replay_run", refuse)
-    again = collect_runs([runs["recorded"]], replays=runs["tmp"] / "rp")
-    assert again[0].run_dir == runs["tmp"] / "rp" / "replay-rec" and not calls
-
-    copy = tmp_path / "rec"
-    shutil.copytree(runs["recorded"], copy)
-    (copy / "notes.txt").write_text("an unlisted file changes the hash\n")
-    shutil.copytree(runs["tmp"] / "rp" / "replay-rec", tmp_path / "rp" / "replay-rec")
+    monkeypatch.setattr(verify, "verify_run", refuse)
+    (again,) = collect_runs([runs["acme"]])
+    assert again.status == "verified"
     monkeypatch.undo()
-    (changed,) = collect_runs([copy], replays=tmp_path / "rp")
-    assert changed.status == "unverified"
-    marker = json.loads((tmp_path / "rp" / "replay-rec" / MARKER).read_text())
-    assert marker["run_hash"] == run_hash(copy) != run_hash(runs["recorded"])
+    copy = tmp_path / "acme-standard"
+    shutil.copytree(runs["acme"], copy)
+    (copy / "notes.json").write_text("{}")  # an unlisted file: other files, another hash
+    (changed,) = collect_runs([copy])
+    assert changed.status == "failed" and "notes.json is not listed" in changed.failure
 
 
-def test_a_run_that_does_not_replay_keeps_its_summaries(runs, tmp_path):
-    broken = tmp_path / "broken"
-    shutil.copytree(runs["recorded"], broken)
-    for cassette in broken.glob("*/trial-*.json.gz"):
+def test_a_verification_json_alone_never_verifies(runs, tmp_path, monkeypatch):
+    monkeypatch.setenv("HINTBENCH_CACHE_DIR", str(tmp_path / "empty-cache"))
+    broken = tmp_path / "acme-standard"
+    shutil.copytree(runs["acme"], broken)
+    for cassette in list(broken.glob("*/trial-*.json.gz"))[:3]:
         cassette.unlink()
-    (src,) = collect_runs([broken], replays=tmp_path / "rp")
-    assert src.run_dir is None and src.replay_error and src.status == "unverified"
-    out = tmp_path / "site"
-    build_site([src], out)
-    run_page = page(out / "runs" / "rec" / "index.html")  # the recorded run id
-    assert "did not replay" in run_page.text
-    assert not _episode_pages(out, "rec")
-
-
-def test_incomplete_runs_are_skipped_and_bad_paths_refused(runs, tmp_path):
-    partial = tmp_path / "partial"
-    shutil.copytree(runs["greedy"], partial)
-    doc = json.loads((partial / "run.json").read_text())
-    doc["status"], doc["results"] = "incomplete", None
-    (partial / "run.json").write_text(json.dumps(doc))
-    messages: list[str] = []
-    assert collect_runs([partial], log=messages.append) == []
-    assert "not complete" in messages[0]
-    with pytest.raises(BadInputError):
-        collect_runs([tmp_path / "missing"])
-
-
-def test_the_default_is_every_run_under_cassettes(runs, tmp_path, monkeypatch):
-    shutil.copytree(runs["recorded"], tmp_path / "cassettes" / "rec")
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(collect, "DEFAULT_RUNS", Path("cassettes"))
-    result = CliRunner().invoke(cli, ["site", "build", "--out", "_site", "--quiet"])
-    assert result.exit_code == 0, result.output
-    assert result.output.strip() == "_site/index.html"
-    assert (tmp_path / "runs" / "replay-rec" / MARKER).is_file()
-    index = page(tmp_path / "_site" / "index.html")
-    assert [a["attrs"]["href"] for a in index.find("a", inside=("table", "board"))
-            if a["attrs"]["href"].startswith("runs/")] == ["runs/rec/index.html"]
+    seal_run(broken)
+    (broken / "verification.json").write_text(json.dumps({"run_hash": run_hash(broken)}))
+    (src,) = collect_runs([broken])
+    assert src.status == "failed" and "has no cassette" in src.failure
 
 
 # --- structure ------------------------------------------------------------------------------
 
 
-def test_index_has_one_row_per_run_and_the_reported_rows(site):
+def test_index_has_a_table_per_track_and_the_reported_rows(site):
     index = page(site / "index.html")
     rows = [e for e in index.find("tr") if any(t == "table" and "board" in c
                                               for t, c in e["ancestors"])
             and "data-status" in e["attrs"]]
-    statuses = sorted(r["attrs"]["data-status"] for r in rows)
+    statuses = [r["attrs"]["data-status"] for r in rows]
     assert statuses.count("reported") == 10
-    assert sorted(s for s in statuses if s != "reported") == ["local"] * 3 + ["verified"]
-    assert {r["attrs"]["data-model"] for r in rows} >= {"greedy", "oracle", "baseline-greedy"}
+    assert {"verified", "failed", "local"} <= set(statuses)
+    assert {r["attrs"]["data-model"] for r in rows} >= {"greedy", "oracle", "acme-planner"}
     assert index.find("form", None) and "hidden" in index.find("form")[0]["attrs"]
-    assert len(index.find("th", inside=("table", "sortable"))) >= 19
+    tracks = index.find("div", "track")
+    assert any(t["attrs"]["id"].startswith("track-random-") for t in tracks)
+    assert "Standard track" in index.text and "Custom settings" in index.text
+    assert "How to submit" in index.text and "@inproceedings" in index.text
+
+
+def test_the_standard_track_ranks_verified_models_and_never_baselines(site):
+    board = _board(site)
+    [standard] = _track(board, "random", True)
+    rows = {r["id"]: r for r in standard["rows"]}
+    assert rows["zeta-standard"]["rank"] == 1 and rows["acme-standard"]["rank"] == 2
+    assert rows["zeta-standard"]["tie_group"] == "1" and rows["acme-standard"]["tie_group"] == "2"
+    assert rows["baseline-greedy-random"]["kind"] == "reference"
+    assert rows["baseline-greedy-random"]["rank"] is None
+    assert rows["baseline-greedy-random"]["tie_group"] == ""
+    assert rows["acme-tampered"]["kind"] == "unranked"
+    assert rows["acme-tampered"]["note"] == "failed verification"
+    assert "acme-custom" not in rows
+
+
+def test_custom_settings_are_a_track_of_their_own_with_their_differences_labelled(site):
+    board = _board(site)
+    custom = [t for t in _track(board, "random", False)
+              if any(r["id"] == "acme-custom" for r in t["rows"])]
+    assert len(custom) == 1
+    differs = " ".join(custom[0]["differs"])
+    assert "feedback cap 40 (standard 5)" in differs and "workspace check off" in differs
+    [standard] = _track(board, "random", True)
+    groups = {tuple(g["members"]) for g in standard["tie_groups"]}
+    assert not any("acme-custom" in g for g in groups)
+
+
+def test_local_runs_and_baselines_carry_no_rank_and_no_tie_group(site):
+    board = _board(site)
+    for track in board["tracks"]:
+        for r in track["rows"]:
+            if r["status"] == "local" or r["kind"] in ("reference", "unranked"):
+                assert r["rank"] is None and r["tie_group"] == "", (track["key"], r["id"])
+
+
+def test_intervals_are_problem_level_and_never_zero_width(site):
+    board = _board(site)
+    runs = {r["id"]: r for r in board["runs"]}
+    zeta = runs["zeta-standard"]["per_suite"]["random"]  # the oracle: 100% of 100 problems
+    assert zeta["score"] == 1.0 and zeta["interval"]["method"] == "exact binomial"
+    assert zeta["interval"]["lo"] < 1.0 and zeta["interval"]["hi"] == 1.0
+    acme = runs["acme-standard"]["per_suite"]["random"]
+    assert acme["interval"]["method"] == "bootstrap" and acme["problems"] == 100
+    assert acme["interval"]["lo"] < acme["score"] < acme["interval"]["hi"]
+    assert runs["rec"]["per_suite"]["handcrafted"]["interval"]["approximate"] is True
 
 
 def test_every_link_and_image_resolves(site):
@@ -356,60 +337,92 @@ def test_a_rebuild_clears_only_a_previous_site(sources, tmp_path):
 
 
 def test_leaderboard_json_and_csv(site):
-    board = json.loads((site / "leaderboard.json").read_text())
-    assert board["schema_version"] == 1 and board["kind"] == "hintbench-leaderboard"
-    assert len(board["runs"]) == 4 and len(board["reported"]) == 10
-    assert all(r["derived"] for r in board["reported"])
+    board = _board(site)
+    assert board["schema_version"] == 2 and board["kind"] == "hintbench-leaderboard"
+    assert len(board["reported"]) == 10 and all(r["derived"] for r in board["reported"])
+    ids = {r["id"] for r in board["runs"]}
+    assert {"rec", "acme-standard", "acme-custom", "greedy-all", "acme-tampered"} <= ids
     rows = list(csv.DictReader((site / "leaderboard.csv").open()))
-    assert len(rows) == 14
-    assert {r["status"] for r in rows} == {"verified", "local", "reported"}
-    rec = next(r for r in rows if r["id"] == "rec")
-    assert rec["page"] == "runs/rec/index.html" and rec["n"] == "4"
+    assert {r["status"] for r in rows} >= {"verified", "local", "failed"}
+    acme = next(r for r in rows if r["id"] == "acme-standard" and r["standard_track"] == "True")
+    assert acme["page"] == "runs/acme-standard/index.html" and acme["rank"] == "2"
+    assert acme["problems"] == "100"
 
 
-# --- comparisons ----------------------------------------------------------------------------
+def test_csv_cells_that_would_run_as_formulas_are_neutralised():
+    from benchmark.site.build import _csv_cell
 
-
-def test_mcnemar_and_holm_known_answers():
-    assert mcnemar_exact(0, 0) == 1.0
-    assert mcnemar_exact(0, 6) == pytest.approx(2 / 64)
-    assert mcnemar_exact(3, 3) == 1.0
-    assert mcnemar_exact(1, 9) == pytest.approx(2 * 11 / 1024)
-    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
-    assert holm([]) == []
-
-
-def _episodes(outcomes: str) -> list[dict[str, Any]]:
-    return [{"problem": f"p{i}", "trial": 0,
-             "outcome": {"s": "success", "f": "failure", "e": "error"}[c]}
-            for i, c in enumerate(outcomes)]
-
-
-def test_pairs_skip_errors_and_tie_groups_follow_holm():
-    a, b = _episodes("ssssssssssss"), _episodes("ffffffffffse")
-    pairing = pair_episodes(a, b)
-    assert (pairing.pairs, pairing.a_only, pairing.b_only, pairing.both) == (11, 10, 0, 1)
-    c = _episodes("sssssssssssf")
-    overall = {name: {"n": sum(e["outcome"] != "error" for e in eps),
-                      "successes": sum(e["outcome"] == "success" for e in eps)}
-               for name, eps in (("a", a), ("b", b), ("c", c))}
-    groups = tie_groups(overall, {"a": a, "b": b, "c": c})
-    assert [g["members"] for g in groups] == [["a", "c"], ["b"]]
+    assert [_csv_cell(v) for v in ("=HYPERLINK(1)", "+1", "-2", "@x", "ok", None, 3)] == \
+        ["'=HYPERLINK(1)", "'+1", "'-2", "'@x", "ok", "", "3"]
 
 
 def test_comparison_pages_and_tie_groups_on_the_site(site):
-    identical = site / "compare" / "oracle-text__vs__oracle-text-ft.html"
-    assert "No significant difference" in page(identical).text
+    [standard] = _track(_board(site), "random", True)
+    pair = site / "compare" / standard["key"] / "acme-standard__vs__zeta-standard.html"
+    text = page(pair).text
+    assert "Significant difference" in text and "sign-flip" in text.lower()
+    assert "percentage points" in text and "problems both solved" in text
     index = page(site / "compare" / "index.html")
-    assert "Comparable set A" in index.text
-    # The three local runs share problems, protocol and benchmark_version; the recorded run
-    # ran other problems, so it forms a set of its own and is compared with nothing.
-    assert len(index.find("td", inside=("table", "matrix"))) == 3 * 3
-    assert "Comparable set B" in index.text
-    board = json.loads((site / "leaderboard.json").read_text())
-    groups = {r["id"]: r["tie_group"] for r in board["runs"]}
-    assert groups["oracle-text"] == groups["oracle-text-ft"] == "A1"
-    assert groups["rec"] == "B1"
+    assert "standard track" in index.text
+    assert len(index.find("td", inside=("table", "matrix"))) == 2 * 2
+
+
+def test_no_path_of_the_build_machine_is_published(site, runs):
+    import os
+
+    secrets = [str(runs["tmp"]), os.environ["HINTBENCH_CACHE_DIR"], str(Path.home())]
+    for p in site.rglob("*"):
+        if p.is_file() and p.suffix in (".html", ".json", ".csv"):
+            text = p.read_text(encoding="utf-8")
+            for s in secrets:
+                assert s not in text, (p, s)
+
+
+def test_control_characters_in_model_text_are_shown_escaped(site):
+    raw = (site / "runs" / "greedy-all" / "easy" / "trial-0.html").read_text()
+    assert "\x00" not in raw and "\x1b" not in raw
+    assert "\\x00\\x1b[31m" in raw
+
+
+def test_a_symbolic_link_inside_a_run_is_never_followed(runs, tmp_path):
+    outside = tmp_path / "secret.json"
+    outside.write_text(json.dumps({"turns": [{"response": "TOP SECRET"}]}))
+    local = tmp_path / "runs" / "linky"
+    shutil.copytree(runs["oracle"], local)
+    target = local / "episodes" / "easy" / "trial-0.json"
+    target.unlink()
+    target.symlink_to(outside)
+    out = tmp_path / "site"
+    build_site(collect_runs([local]), out)
+    assert not (out / "runs" / "linky" / "easy" / "trial-0.html").exists()
+    assert all("TOP SECRET" not in p.read_text() for p in out.rglob("*.html"))
+
+
+def _main(capsys, *args: str) -> tuple[int, str]:
+    from benchmark.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(list(args))
+    out = capsys.readouterr()
+    return exc.value.code, out.out + out.err
+
+
+def test_a_build_outside_a_checkout_without_runs_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code, output = _main(capsys, "site", "build", "--out", "_site")
+    assert code == 2 and "no cassettes/ folder here" in output
+    assert not (tmp_path / "_site").exists()
+
+
+def test_a_failed_run_makes_the_build_exit_non_zero_unless_allowed(runs, tmp_path, monkeypatch,
+                                                                   capsys):
+    monkeypatch.chdir(tmp_path)
+    args = ["site", "build", "--runs", str(runs["tampered"]), "--out", "_site", "--quiet"]
+    code, output = _main(capsys, *args)
+    assert code == 1 and "failed verification" in output
+    assert (tmp_path / "_site" / "index.html").exists()
+    code, _ = _main(capsys, *args, "--allow-failed")
+    assert code == 0
 
 
 # --- preview server ---------------------------------------------------------------------------

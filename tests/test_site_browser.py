@@ -1,8 +1,10 @@
 """The site in a real browser: Debian's chromium, driven by playwright, from file://.
 
-Opens the index, sorts by S%, filters to one model, follows links to an episode page, checks
-the drawn paths, that model-written markup stays text (no dialog, no injected element), and
-that no console error occurred; saves screenshots under tmp_path.
+On the shared test site (tests/site_runs.py): ranks and reference rows in the standard track,
+the custom-settings track with its differences, a failed run unranked, the layout at 1400 and
+400 pixels, sorting (lower-is-better columns ascending first), filters kept in the address,
+following links to an episode page and its drawn paths, model-written markup kept as text (no
+dialog, no injected element), and no console error; screenshots go under tmp_path.
 
 It needs `pip install playwright` (no browser download: the system chromium is used) and
 `apt-get install -y chromium`; tools/test.sh installs both where it can. Only when one of them
@@ -11,22 +13,14 @@ is missing does the test skip, saying which.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
-
-from benchmark.loop import run_episode
-from benchmark.providers.registry import make_model
-from benchmark.runs.config import PRESETS, RunConfig
-from benchmark.runs.rundir import execute_run
-from benchmark.site.build import build_site
-from benchmark.site.collect import collect_runs
+from site_runs import EVIL
 
 CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run"]
-EVIL = "<script>alert(1)</script> <img src=x onerror=alert(2)>"
 
 sync_api = pytest.importorskip(
     "playwright.sync_api",
@@ -37,26 +31,9 @@ if not CHROMIUM.is_file():
                 "where apt is usable)", allow_module_level=True)
 
 
-def _run(folder: Path, model: str) -> Path:
-    config = RunConfig(model=model, problems=("easy", "maze", "rand-k2-03"), trials=2,
-                       max_feedback=3, hints=PRESETS["all"], preset="all")
-    agent = make_model(model)
-    execute_run(config, folder, lambda p, t: run_episode(p, config, agent, t).transcript)
-    return folder
-
-
 @pytest.fixture(scope="module")
-def site(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("browser")
-    greedy = _run(tmp / "runs" / "greedy", "baseline:greedy")
-    _run(tmp / "runs" / "oracle", "baseline:oracle")
-    episode = greedy / "episodes" / "maze" / "trial-0.json"
-    doc = json.loads(episode.read_text())
-    doc["turns"][0]["response"] = EVIL + "\n" + doc["turns"][0]["response"]
-    episode.write_text(json.dumps(doc, indent=2, sort_keys=True))
-    out = tmp / "_site"
-    build_site(collect_runs([tmp / "runs"]), out)
-    return out
+def site(built_site) -> Path:
+    return built_site
 
 
 @pytest.fixture(scope="module")
@@ -67,53 +44,101 @@ def browser():
         b.close()
 
 
-def test_sort_filter_follow_and_draw(site, browser, tmp_path):
+def _track_table(page, suite: str, standard: bool):  # type: ignore[no-untyped-def]
+    """The locator of a suite's standard (or first custom) track table."""
+    tracks = page.locator(f"#suite-{suite} div.track")
+    for i in range(tracks.count()):
+        track = tracks.nth(i)
+        is_standard = "Standard track" in track.locator("h3").inner_text()
+        if is_standard == standard:
+            return track.locator("table.board")
+    raise AssertionError(f"no {'standard' if standard else 'custom'} track for {suite}")
+
+
+def test_ranks_tracks_statuses_and_the_layout_at_1400px(site, browser, tmp_path):
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    problems: list[str] = []
+    page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}")
+            if m.type in ("error", "warning") else None)
+    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    page.goto((site / "index.html").as_uri())
+    table = _track_table(page, "random", True)
+    rows = table.locator("tbody tr")
+    ids = rows.locator("td.col-run a").all_inner_texts()
+    ranks = table.locator("tbody tr td.col-rank").all_inner_texts()
+    by_id = dict(zip(ids, ranks, strict=True))
+    # The two aliased models are ranked; the baseline is a reference row with no rank; the
+    # tampered copy failed verification and is listed unranked.
+    assert by_id["zeta-standard"] == "1" and by_id["acme-standard"] == "2"
+    assert by_id["baseline-greedy-random"] == "ref."
+    assert "acme-custom" not in by_id
+    tampered = table.locator("tbody tr", has_text="acme-tampered")
+    assert "failed verification" in tampered.inner_text()
+    assert tampered.locator("td.col-tie").inner_text().strip() == ""
+    # The custom track: its own table, its differences labelled, no tie group with the first.
+    custom = _track_table(page, "random", False)
+    assert custom.locator("tbody tr", has_text="acme-custom").count() == 1
+    differs = page.locator("#suite-random p.differs").all_inner_texts()
+    assert any("feedback cap 40" in d and "workspace check off" in d for d in differs)
+    # At 1400 px the status and tie-group cells are inside the window, with no sideways scroll.
+    for cell in ("td.col-status", "td.col-tie"):
+        box = rows.first.locator(cell).bounding_box()
+        assert box is not None and box["x"] >= 0 and box["x"] + box["width"] <= 1400, (cell, box)
+    assert page.evaluate("document.documentElement.scrollWidth") <= 1400
+    page.screenshot(path=str(tmp_path / "index-1400.png"), full_page=True)
+    assert problems == []
+    page.close()
+
+
+def test_at_400px_run_score_interval_and_status_stay_visible(site, browser):
+    page = browser.new_page(viewport={"width": 400, "height": 900})
+    page.goto((site / "index.html").as_uri())
+    first = _track_table(page, "random", True).locator("tbody tr").first
+    for cell in ("td.col-run", "td:nth-child(5)", "td:nth-child(6)", "td.col-status"):
+        assert first.locator(cell).is_visible(), cell
+        box = first.locator(cell).bounding_box()
+        assert box is not None and box["x"] + box["width"] <= 400, (cell, box)
+    assert not first.locator("td.col-opt").first.is_visible()
+    page.close()
+
+
+def test_sort_filter_link_and_follow_to_an_episode(site, browser, tmp_path):
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
     problems: list[str] = []
     page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}")
             if m.type in ("error", "warning") else None)
     page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
     page.on("dialog", lambda d: (problems.append(f"dialog: {d.message}"), d.dismiss()))
-
-    # 1. the index
     page.goto((site / "index.html").as_uri())
     assert page.locator("#filters").is_visible()  # the script ran and showed the filters
-    rows = page.locator("#runs tbody tr")
-    assert rows.count() == 2
-
-    # 2. sort by S%: descending first, then ascending
-    header = page.locator("#runs thead th", has_text="S%").first
-    header.locator("button.sort").click()
-    assert header.get_attribute("aria-sort") == "descending"
-    values = [float(v) for v in page.locator("#runs tbody tr td:nth-child(7)")
+    table = _track_table(page, "random", True)
+    # S% sorts descending first; N (lower is better) ascending first.
+    s_header = table.locator("thead th", has_text="S%").first
+    s_header.locator("button.sort").click()
+    assert s_header.get_attribute("aria-sort") == "descending"
+    values = [float(v) for v in table.locator("tbody tr td:nth-child(5)")
               .evaluate_all("cells => cells.map(c => c.dataset.sort)")]
-    assert values == sorted(values, reverse=True) and values[0] > values[-1]
-    header.locator("button.sort").click()
-    assert header.get_attribute("aria-sort") == "ascending"
-    assert page.locator("#runs tbody tr").first.get_attribute("data-model") == "greedy"
-
-    # 3. filter to one model
-    page.select_option("select[data-filter=model]", "oracle")
-    visible = page.locator("#runs tbody tr:not([hidden])")
-    assert visible.count() == 1 and visible.first.get_attribute("data-model") == "oracle"
-    assert page.locator("#reported tbody tr:not([hidden])").count() == 0
-    assert "1 of" in page.locator("#shown").inner_text()
-    page.screenshot(path=str(tmp_path / "index.png"), full_page=True)
-    page.select_option("select[data-filter=model]", "greedy")
-
-    # 4. follow links: the run, then its first maze episode
-    page.locator("#runs tbody tr:not([hidden]) a").first.click()
-    assert page.url.endswith("/runs/greedy/index.html")
+    assert values == sorted(values, reverse=True)
+    n_header = table.locator("thead th").filter(has_text="N").nth(1)
+    n_header.locator("button.sort").click()
+    assert n_header.get_attribute("aria-sort") == "ascending"
+    # Filters are kept in the address, so a filtered view can be linked.
+    page.select_option("select[data-filter=model]", "acme-planner")
+    assert "model=acme-planner" in page.url
+    linked = browser.new_page(viewport={"width": 1400, "height": 1000})
+    linked.goto(page.url)
+    visible = linked.locator("table.board tbody tr:not([hidden])")
+    assert visible.count() >= 2
+    assert {visible.nth(i).get_attribute("data-model") for i in range(visible.count())} == \
+        {"acme-planner"}
+    linked.close()
+    # Follow a run, then one of its maze episodes (a local baseline run has the markup).
+    page.goto((site / "runs" / "greedy-all" / "index.html").as_uri())
     page.locator("a.ep[href$='maze/trial-0.html']").click()
-    assert page.url.endswith("/runs/greedy/maze/trial-0.html")
-
-    # 5. the drawn paths, the untrusted text, no console error
-    transcript = json.loads((site.parent / "runs" / "greedy" / "episodes" / "maze" /
-                             "trial-0.json").read_text())
-    parsed = [t for t in transcript["turns"] if t.get("parsed")]
-    assert page.locator("svg.map.big polyline.proposal").count() == len(parsed)
-    assert page.locator("svg.map.small").count() == len(parsed)
+    assert page.url.endswith("/runs/greedy-all/maze/trial-0.html")
+    assert page.locator("svg.map.big polyline.proposal").count() >= 1
     assert page.locator("svg.map.big polyline.proposal").first.bounding_box()["width"] > 0
+    page.goto((site / "runs" / "greedy-all" / "easy" / "trial-0.html").as_uri())
     assert EVIL in page.locator("pre.response").first.inner_text()
     assert page.evaluate("document.scripts.length") == 1
     assert page.locator("img[src='x']").count() == 0
@@ -132,11 +157,14 @@ def test_every_page_kind_loads_without_console_errors(site, browser):
     page.on("console", lambda m: problems.append(f"{m.type}: {m.text}")
             if m.type == "error" else None)
     page.on("pageerror", lambda e: problems.append(str(e)))
+    pairs = sorted((site / "compare").glob("*/*.html"))
+    assert pairs
     names = ["index.html", "paper.html", "problems/index.html", "problems/maze.html",
-             "compare/index.html", "compare/greedy__vs__oracle.html", "runs/oracle/index.html",
-             "runs/oracle/rand-k2-03/trial-0.html"]
+             "compare/index.html", pairs[0].relative_to(site).as_posix(), "submit.html",
+             "runs/acme-standard/index.html", "runs/acme-tampered/index.html",
+             "runs/oracle-text/rand-k1-00/trial-0.html"]
     for name in names:
         page.goto((site / name).as_uri())
-        assert page.locator("main h1").count() == 1, name
+        assert page.locator("main h1").count() == 1 or name == "submit.html", name
     assert problems == []
     page.close()

@@ -34,12 +34,15 @@ from benchmark.errors import BadInputError
 @click.option("--vary-replies", is_flag=True,
               help="Append a counter and the clock to every reply, like a non-deterministic "
               "model (the paths stay the baselines').")
+@click.option("--alias", "aliases", multiple=True, metavar="NAME=BASELINE",
+              help="Answer model NAME as that baseline (e.g. acme-planner=baseline-greedy), "
+              "reporting NAME as the model (repeatable).")
 @click.option("--quiet", is_flag=True, help="Print only the base URL on the first line.")
 @click.option("--verbose", is_flag=True, help="Log every request on stderr.")
 def serve_baseline(host: str, port: int, allow_non_loopback: bool, rate: float, fault_seed: int,
                    fault_kinds: str, retry_after_cap: int, slow_s: float,
-                   max_faults: int | None, vary_replies: bool, quiet: bool,
-                   verbose: bool) -> None:
+                   max_faults: int | None, vary_replies: bool, aliases: tuple[str, ...],
+                   quiet: bool, verbose: bool) -> None:
     """Serve the baseline agents over the OpenAI chat-completions protocol, until SIGINT/SIGTERM.
 
     Models: baseline-straight, baseline-greedy, baseline-oracle, baseline-random (and
@@ -58,8 +61,12 @@ def serve_baseline(host: str, port: int, allow_non_loopback: bool, rate: float, 
         raise BadInputError("--quiet and --verbose cannot be combined")
     faults = FaultConfig(rate=rate, seed=fault_seed, kinds=FaultConfig.parse_kinds(fault_kinds),
                          retry_after_cap=retry_after_cap, slow_s=slow_s, max_faults=max_faults)
+    pairs = [a.partition("=") for a in aliases]
+    if any(not name or not sep or not target for name, sep, target in pairs):
+        raise BadInputError("--alias takes NAME=BASELINE, e.g. acme-planner=baseline-greedy")
     server = BaselineServer(host, port, faults=faults, verbose=verbose,
-                            allow_non_loopback=allow_non_loopback, vary_replies=vary_replies)
+                            allow_non_loopback=allow_non_loopback, vary_replies=vary_replies,
+                            aliases={name: target for name, _, target in pairs})
     stop = threading.Event()
 
     def on_signal(signum: int, frame: Any) -> None:

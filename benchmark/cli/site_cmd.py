@@ -18,37 +18,40 @@ def site() -> None:
               "[default: every run under cassettes/].")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder, e.g. _site (cleared first when it holds a previous build).")
-@click.option("--replays", default=Path("runs"), show_default=True,
-              type=click.Path(file_okay=False, path_type=Path),
-              help="Where recorded runs are replayed to (replay-<run-id>/), and reused from.")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
-              help="Worker processes for a replay.")
+              help="Worker processes for a verification the cache does not hold.")
 @click.option("--quiet", is_flag=True, help="Only print the path of index.html.")
 @click.option("--allow-failed", is_flag=True,
-              help="Exit 0 even when a recorded run fails to replay (it is still shown as "
+              help="Exit 0 even when a recorded run fails verification (it is still shown as "
               "failed and never ranked).")
-def build(runs: tuple[Path, ...], out: Path, replays: Path, jobs: int, quiet: bool,
-          allow_failed: bool) -> None:
+def build(runs: tuple[Path, ...], out: Path, jobs: int, quiet: bool, allow_failed: bool) -> None:
     """Build the static site: leaderboard, paper view, run, problem, episode and comparison
     pages, plus leaderboard.json and leaderboard.csv.
 
-    Recorded runs are replayed offline first (once: a replay is reused while the run's hash
-    is unchanged). The output has no server side and no external resource; open index.html
-    from disk or serve the folder from any static host.
+    Every recorded run's status is earned in this build: the verification cache (outside any
+    run, written only by `hintbench verify`) holds a pass of exactly its files under exactly
+    this hintbench, or the build verifies it now. The output has no server side and no
+    external resource; open index.html from disk or serve the folder from any static host.
 
     \b
     Example:
       hintbench site build --out _site      # -> _site/index.html
       hintbench site build --runs cassettes --runs runs/oracle-all --out _site2
     """
+    from benchmark.errors import BadInputError, CheckFailedError
     from benchmark.site.build import build_site
-    from benchmark.site.collect import collect_runs
+    from benchmark.site.collect import DEFAULT_RUNS, collect_runs
+    from benchmark.text import clip
 
     def log(message: str) -> None:
         if not quiet:
             click.echo(message, err=True)
 
-    sources = collect_runs(list(runs) or None, replays=replays, jobs=jobs, log=log)
+    if not runs and not DEFAULT_RUNS.is_dir():
+        raise BadInputError("there is no cassettes/ folder here, so there is nothing to build "
+                            "from: run this in a hintbench checkout, or name the runs with "
+                            "--runs DIR")
+    sources = collect_runs(list(runs) or None, jobs=jobs, log=log)
     if not sources:
         log("warning: no complete run found" + ("" if runs else " under cassettes/")
             + "; the site shows the paper's reported numbers only")
@@ -57,14 +60,11 @@ def build(runs: tuple[Path, ...], out: Path, replays: Path, jobs: int, quiet: bo
         click.echo(f"{report.runs} runs, {report.episodes} episode pages, {report.problems} "
                    f"problems, {report.comparisons} comparisons", err=True)
     click.echo(report.index.as_posix())
-    failed = [s for s in sources if s.replay_error]
+    failed = [s for s in sources if s.status == "failed"]
     if failed and not allow_failed:
-        from benchmark.errors import CheckFailedError
-        from benchmark.text import clip
-
         raise CheckFailedError(
-            f"{len(failed)} recorded run(s) failed verification, e.g. {failed[0].path}: "
-            f"{clip(failed[0].replay_error, 300)}; the site shows them as failed (pass "
+            f"{len(failed)} recorded run(s) failed verification, e.g. {failed[0].path.name}: "
+            f"{clip(failed[0].failure, 300)}; the site shows them as failed (pass "
             "--allow-failed to exit 0 anyway)")
 
 

@@ -135,14 +135,17 @@ def _tokens(chars: int) -> int:
 # --- model names ----------------------------------------------------------------------------
 
 
-def resolve_model(name: Any) -> str | None:
+def resolve_model(name: Any, aliases: dict[str, str] | None = None) -> str | None:
     """The baseline kind a model name means, or None.
 
-    ``baseline-<kind>``, or OpenAI's fine-tuned form ``ft:<base>:<org>:<suffix>:<id>`` where the
-    suffix (checked first) or any other ':'-separated part is a baseline model id.
+    An alias the server was given (`--alias NAME=baseline-greedy`), ``baseline-<kind>``, or
+    OpenAI's fine-tuned form ``ft:<base>:<org>:<suffix>:<id>`` where the suffix (checked first)
+    or any other ':'-separated part is a baseline model id.
     """
     if not isinstance(name, str):
         return None
+    if aliases and name in aliases:
+        return resolve_model(aliases[name])
     if name in MODEL_IDS:
         return name.removeprefix("baseline-")
     if name.startswith("ft:"):
@@ -256,6 +259,7 @@ class RequestContext:
     params: dict[str, str]  # the route pattern's named groups
     body: bytes
     headers: dict[str, str] = field(default_factory=dict)  # lower-cased names
+    aliases: dict[str, str] = field(default_factory=dict)  # model name -> baseline model id
 
 
 class ChatProtocol:
@@ -355,7 +359,7 @@ class OpenAIChat(ChatProtocol):
         model = body.get("model")
         if model is None:
             raise HttpError(400, "you must provide a model parameter", param="model")
-        kind = resolve_model(model)
+        kind = resolve_model(model, ctx.aliases)
         if kind is None:
             raise HttpError(404, f"The model {model!r} does not exist; this server offers "
                             f"{', '.join(MODEL_IDS)} (and ft:...:<one of them>:... names).",
@@ -505,7 +509,7 @@ class AnthropicMessages(ChatProtocol):
             if key not in body:
                 raise HttpError(400, f"{key}: Field required", param=key)
         model = body["model"]
-        kind = resolve_model(model)
+        kind = resolve_model(model, ctx.aliases)
         if kind is None:
             raise HttpError(404, f"model: {model} (this server offers {', '.join(MODEL_IDS)})",
                             type="not_found_error", param="model")
@@ -641,7 +645,7 @@ class GeminiGenerateContent(ChatProtocol):
 
     def parse(self, ctx: RequestContext) -> ChatCall:
         model = ctx.params["model"]
-        kind = resolve_model(model)
+        kind = resolve_model(model, ctx.aliases)
         if kind is None:
             raise HttpError(404, f"models/{model} is not found for API version "
                             f"{ctx.params.get('version', 'v1beta')}, or is not supported for "
@@ -820,7 +824,7 @@ def list_models(server: BaselineServer, ctx: RequestContext) -> Response:
 
 def get_model(server: BaselineServer, ctx: RequestContext) -> Response:
     model = ctx.params["model"]
-    if resolve_model(model) is None:
+    if resolve_model(model, ctx.aliases) is None:
         return _error_response(OPENAI, HttpError(404, f"The model {model!r} does not exist",
                                                  param="model", code="model_not_found"))
     return json_response(200, _model_object(model))
@@ -954,7 +958,8 @@ class _Handler(BaseHTTPRequestHandler):
                     continue
                 protocol = route.protocol
                 ctx = RequestContext(self.command, path, m.groupdict(), body,
-                                     {k.lower(): v for k, v in self.headers.items()})
+                                     {k.lower(): v for k, v in self.headers.items()},
+                                     owner.aliases)
                 response = route.handler(owner, ctx)
                 break
             else:
@@ -1028,7 +1033,7 @@ class BaselineServer:
                  verbose: bool = False, allow_non_loopback: bool = False,
                  vary_replies: bool = False,
                  reply_hook: Callable[[ModelReply, RequestContext], ModelReply] | None = None,
-                 ) -> None:
+                 aliases: dict[str, str] | None = None) -> None:
         if not is_loopback(host) and not allow_non_loopback:
             raise ServeError(f"host {host!r} is not a loopback address; the baseline server is "
                              "meant for this machine only (pass --allow-non-loopback to override)")
@@ -1042,6 +1047,12 @@ class BaselineServer:
         # time (the path stays the baseline's), so a re-recorded episode leaves other exchanges.
         self.vary_replies = vary_replies
         self.reply_hook = reply_hook
+        # Other names for the baselines (a model that is "really" a baseline, under its own id).
+        self.aliases = dict(aliases or {})
+        bad = [a for a, target in self.aliases.items() if target not in MODEL_IDS]
+        if bad:
+            raise ServeError(f"--alias {bad[0]}={self.aliases[bad[0]]}: the target must be one "
+                             f"of {', '.join(MODEL_IDS)}")
         self._replies = 0
         self._replies_lock = threading.Lock()
         self._httpd: _HTTPServer | None = None

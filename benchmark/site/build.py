@@ -31,15 +31,18 @@ from pathlib import Path
 from typing import Any
 
 from jinja2 import Environment, PackageLoader, StrictUndefined
+from markupsafe import Markup
 
 from benchmark.errors import BadInputError
 from benchmark.paper.tables import PaperTables, load_tables
 from benchmark.problems.model import Problem
 from benchmark.site import comparisons, pages
+from benchmark.site.board import SuiteSection, build_board
 from benchmark.site.collect import RunSource
 from benchmark.site.episodes import episode_context
 from benchmark.site.runinfo import SiteRun, load_problem_for, site_runs
 from benchmark.site.svg import base_defs
+from benchmark.text import safe_text
 
 __all__ = ["BuildReport", "build_site", "make_environment", "LEADERBOARD_KIND"]
 
@@ -61,11 +64,21 @@ class BuildReport:
         return self.out / "index.html"
 
 
+def _visible(value: Any) -> Any:
+    """Every printed string with its control characters shown escaped (a NUL or an ESC in a
+    model's reply is shown as \\x00, \\x1b), newlines and tabs kept; Markup (the maps, built
+    from numbers) and non-strings pass unchanged. Autoescaping then applies as usual."""
+    if isinstance(value, str) and not isinstance(value, Markup):
+        return safe_text(value, multiline=True)
+    return value
+
+
 def make_environment() -> Environment:
-    """The site's jinja2 environment: autoescape on for every template, undefined is an error."""
+    """The site's jinja2 environment: autoescape on for every template, undefined is an error,
+    control characters escaped in every printed string."""
     return Environment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
                        undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-                       keep_trailing_newline=True)
+                       keep_trailing_newline=True, finalize=_visible)
 
 
 class _Writer:
@@ -107,39 +120,38 @@ def _prepare(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def _rank(runs: list[SiteRun]) -> list[SiteRun]:
-    def key(r: SiteRun) -> tuple[Fraction, int, str]:
-        o = r.results.get("overall") or {}
-        n, s = o.get("n") or 0, o.get("successes") or 0
-        return (-(Fraction(s, n) if n else Fraction(-1)), -s, r.id)
-
-    return sorted(runs, key=key)
-
-
 # --- leaderboard.json / .csv ----------------------------------------------------------------
 
-CSV_COLUMNS = ("id", "status", "model", "provider", "preset", "suites", "benchmark_version",
-               "n", "successes", "success_rate", "wilson_lo", "wilson_hi", "mean_N", "mean_PL",
-               "mean_waypoints", "mean_length_ratio", "format_error_rate", "errors",
-               "prompt_tokens", "completion_tokens", "date", "tie_group", "fine_tuned_label",
-               "page")
+CSV_COLUMNS = ("suite", "track", "standard_track", "kind", "rank", "tie_group", "id", "status",
+               "model", "preset", "served_by", "sdk", "score", "interval_lo", "interval_hi",
+               "interval_method", "problems", "episodes", "errors", "mean_N", "mean_PL",
+               "benchmark_version", "date", "not_ranked", "page")
+_CSV_FORMULA = ("=", "+", "-", "@", "\t", "\r")
 
 
 def _run_record(run: SiteRun) -> dict[str, Any]:
     o = run.results.get("overall") or {}
     tokens = o.get("tokens") or {}
-    wilson = o.get("wilson_95") or [None, None]
+    ivl = run.overall_interval
     return {
-        "id": run.id, "status": run.status, "model": run.model, "provider": run.provider,
-        "preset": run.preset, "suites": run.suites, "benchmark_version": run.benchmark_version,
-        "n": o.get("n"), "successes": o.get("successes"), "success_rate": o.get("success_rate"),
-        "wilson_lo": wilson[0], "wilson_hi": wilson[1], "mean_N": o.get("mean_N"),
-        "mean_PL": o.get("mean_PL"), "mean_waypoints": o.get("mean_waypoints"),
-        "mean_length_ratio": o.get("mean_length_ratio"),
-        "format_error_rate": o.get("format_error_rate"), "errors": o.get("errors"),
+        "id": run.id, "status": run.status, "failure": run.source.failure, "model": run.model,
+        "provider": run.provider, "served_by": run.served_by, "preset": run.preset,
+        "suites": run.suites, "benchmark_version": run.benchmark_version,
+        "reference": run.is_reference, "not_ranked": run.not_ranked_because,
+        "score": None if run.overall_score is None else round(float(run.overall_score), 6),
+        "interval": ivl.to_json() if ivl else None,
+        "per_suite": {suite: {"score": None if run.suite_score(suite) is None
+                              else round(float(run.suite_score(suite) or 0), 6),
+                              "interval": (lambda i: i.to_json() if i else None)(
+                                  run.suite_interval(suite)),
+                              "problems": len(run.rates.get(suite, {}))}
+                      for suite in run.suite_names},
+        "episodes": o.get("n"), "successes": o.get("successes"), "errors": o.get("errors"),
+        "mean_N": o.get("mean_N"), "mean_PL": o.get("mean_PL"),
+        "mean_waypoints": o.get("mean_waypoints"),
+        "format_error_rate": o.get("format_error_rate"),
         "prompt_tokens": tokens.get("prompt"), "completion_tokens": tokens.get("completion"),
-        "date": run.date, "tie_group": run.tie_group, "fine_tuned_on": run.fine_tuned_on,
-        "fine_tuned_label": run.fine_tuned_label,
+        "date": run.date, "fine_tuned_on": run.fine_tuned_on,
         "page": f"runs/{run.id}/index.html", "source": run.source.shown_path,
         "run_hash": run.source.run_hash,
     }
@@ -154,44 +166,75 @@ def _reported_records(paper: PaperTables) -> list[dict[str, Any]]:
             "provider": row["provider"], "preset": row["preset"], "suites": row["suites"],
             "benchmark_version": "paper", "n": row["n"], "successes": row["successes"],
             "success_rate": row["s_sort"], "mean_N": None if row["N_sort"] < 0 else row["N_sort"],
-            "mean_PL": None,
             "mean_waypoints": None if row["wp_sort"] < 0 else row["wp_sort"],
             "table": row["table"], "page": row["href"], "derived": True,
         })
     return out
 
 
-def _csv(records: Sequence[dict[str, Any]]) -> str:
+def _csv_cell(value: Any) -> str:
+    """A cell as text; one that a spreadsheet would run as a formula is prefixed with '."""
+    text = "" if value is None else str(value)
+    return "'" + text if text.startswith(_CSV_FORMULA) else text
+
+
+def _track_records(sections: Sequence[SuiteSection]) -> list[dict[str, Any]]:
+    out = []
+    for sec in sections:
+        for table in sec.tables:
+            ctx = pages.track_context(table)
+            out.append({"key": table.key, "suite": sec.suite, "standard": table.standard,
+                        "settings": table.track.to_json(), "differs": table.differs,
+                        "problems": table.problems, "smallest_p": table.smallest_p,
+                        "rows": [{k: r[k] for k in ("kind", "rank", "tie_group", "id", "status",
+                                                    "s", "interval", "method", "problems",
+                                                    "episodes", "errors", "note")}
+                                 for r in ctx["rows"]],
+                        "tie_groups": [{"group": g["group"], "members": g["members"]}
+                                       for g in table.groups]})
+    return out
+
+
+def _csv(sections: Sequence[SuiteSection], runs_by_id: dict[str, SiteRun]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
-    for r in records:
-        values = []
-        for col in CSV_COLUMNS:
-            v = r.get(col)
-            if isinstance(v, list):
-                v = "+".join(str(x) for x in v)
-            values.append("" if v is None else v)
-        writer.writerow(values)
+    for sec in sections:
+        for table in sec.tables:
+            for r in pages.track_context(table)["rows"]:
+                run = runs_by_id[r["id"]]
+                ivl = (table.ranked + table.references + table.unranked)
+                row = next(x for x in ivl if x.run.id == r["id"])
+                values = {
+                    "suite": sec.suite, "track": table.key, "standard_track": table.standard,
+                    "kind": r["kind"], "rank": r["rank"], "tie_group": r["tie_group"],
+                    "id": r["id"], "status": r["status"], "model": r["model"],
+                    "preset": r["preset"], "served_by": r["served_by"], "sdk": r["sdk"],
+                    "score": None if row.score is None else round(float(row.score), 6),
+                    "interval_lo": None if row.interval is None
+                    else round(float(row.interval.lo), 6),
+                    "interval_hi": None if row.interval is None
+                    else round(float(row.interval.hi), 6),
+                    "interval_method": r["method"], "problems": r["problems"],
+                    "episodes": r["episodes"], "errors": r["errors"], "mean_N": r["N"],
+                    "mean_PL": r["PL"], "benchmark_version": run.benchmark_version,
+                    "date": run.date, "not_ranked": r["note"], "page": r["href"]}
+                writer.writerow([_csv_cell(values[c]) for c in CSV_COLUMNS])
     return buf.getvalue()
 
 
 def _leaderboard(runs: Sequence[SiteRun], paper: PaperTables,
-                 sets: Sequence[comparisons.ComparableSet]) -> tuple[str, str]:
-    records = [_run_record(r) for r in runs]
-    reported = _reported_records(paper)
+                 sections: Sequence[SuiteSection]) -> tuple[str, str]:
     doc = {
-        "schema_version": 1, "kind": LEADERBOARD_KIND,
-        "note": "runs are ranked by S% within their comparable set; reported rows are pooled "
-                "from the paper's cells, never ranked with runs",
-        "runs": records, "reported": reported,
-        "comparable_sets": [{"id": cs.letter, "problems": cs.key[0], "protocol": cs.key[1],
-                             "benchmark_version": cs.key[2], "runs": cs.runs,
-                             "tie_groups": [{"group": g["group"], "members": g["members"]}
-                                            for g in cs.groups]} for cs in sets],
+        "schema_version": 2, "kind": LEADERBOARD_KIND,
+        "note": "runs are ranked only within a track (a suite and every setting that can change "
+                "a score); statuses were earned by this build's own verification; S% is the mean "
+                "of per-problem success rates; intervals resample problems, not trials",
+        "runs": [_run_record(r) for r in runs], "tracks": _track_records(sections),
+        "reported": _reported_records(paper),
     }
     text = json.dumps(doc, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
-    return text, _csv([*records, *reported])
+    return text, _csv(sections, {r.id: r for r in runs})
 
 
 # --- episodes and images --------------------------------------------------------------------
@@ -234,6 +277,18 @@ class _Images:
         return image.png if image.digest == digest else None
 
 
+def submission_guide() -> Markup | None:
+    """SUBMITTING.md as HTML (raw HTML in it is not passed through), when this hintbench runs
+    from a checkout that has it; None otherwise (the page then points at the repository)."""
+    from markdown_it import MarkdownIt
+
+    path = Path(__file__).resolve().parents[2] / "SUBMITTING.md"
+    if not path.is_file():
+        return None
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+    return Markup(md.render(path.read_text(encoding="utf-8")))
+
+
 def _episode_pages(w: _Writer, run: SiteRun, problems: dict[str, Problem | None],
                    images: _Images) -> int:
     safe = [e for e in run.episodes if pages.is_page_safe(e)]
@@ -259,8 +314,8 @@ def _episode_pages(w: _Writer, run: SiteRun, problems: dict[str, Problem | None]
                previous=_neighbour(run, prev_e), next=_neighbour(run, next_e),
                cassette=(f"{run.source.shown_path}/{pid}/trial-{trial}.json.gz"
                          if run.source.kind == "recorded" else None),
-               transcript_path=(run.source.run_dir / "episodes" / pid / f"trial-{trial}.json"
-                                ).as_posix() if run.source.run_dir else None,
+               transcript_path=(f"{run.source.shown_path}/episodes/{pid}/trial-{trial}.json"
+                                if run.source.kind == "local" else None),
                error=transcript.get("error"), **context)
         run.forget_transcript(pid, trial)
         written += 1
@@ -282,18 +337,19 @@ def build_site(sources: Sequence[RunSource], out: Path, *, log: Log = lambda _m:
     """Write the whole site for `sources` into `out` (see the module docstring)."""
     env = make_environment()
     paper = load_tables()
-    runs = _rank(site_runs(sources))
-    sets = comparisons.comparable_sets(runs)  # lettered in rank order; sets each run's tie group
+    runs = site_runs(sources)
+    sections = build_board(runs)
     _prepare(out)
     w = _Writer(out, env)
     for name in STATIC_FILES:
         w.text(f"static/{name}", resources.files("benchmark.site").joinpath("static", name)
                .read_text("utf-8"))
 
-    board_json, board_csv = _leaderboard(runs, paper, sets)
+    board_json, board_csv = _leaderboard(runs, paper, sections)
     w.text("leaderboard.json", board_json)
     w.text("leaderboard.csv", board_csv)
-    w.page("index.html", "index.html.j2", **pages.index_context(runs, paper))
+    w.page("index.html", "index.html.j2", **pages.index_context(sections, runs, paper))
+    w.page("submit.html", "submit.html.j2", guide=submission_guide())
     w.page("paper.html", "paper.html.j2", **pages.paper_context(runs, paper))
 
     # Every handcrafted problem gets a page (the paper view links them all), then every other
@@ -312,7 +368,7 @@ def build_site(sources: Sequence[RunSource], out: Path, *, log: Log = lambda _m:
     episodes = 0
     for run in runs:
         w.page(f"runs/{run.id}/index.html", "run.html.j2",
-               **pages.run_context(run, paper, sets))
+               **pages.run_context(run, paper, sections))
         episodes += _episode_pages(w, run, problems, images)
 
     listing = []
@@ -331,15 +387,14 @@ def build_site(sources: Sequence[RunSource], out: Path, *, log: Log = lambda _m:
 
     by_id = {r.id: r for r in runs}
     n_pairs = 0
-    for cs in sets:
-        for a_id, b_id in cs.pairs:
-            rank = cs.runs
-            a, b = sorted((by_id[a_id], by_id[b_id]), key=lambda r: rank.index(r.id))
-            w.page(pages.pair_file(a.id, b.id), "compare.html.j2",
-                   **comparisons.compare_context(cs, a, b))
-            n_pairs += 1
+    for sec in sections:
+        for table in sec.tables:
+            for a_id, b_id in table.pairs:
+                w.page(comparisons.pair_file(table.key, a_id, b_id), "compare.html.j2",
+                       **comparisons.compare_context(table, by_id[a_id], by_id[b_id]))
+                n_pairs += 1
     w.page("compare/index.html", "compare_index.html.j2",
-           **comparisons.compare_index_context(sets, runs))
+           **comparisons.compare_index_context(sections))
     log(f"wrote {w.pages} pages for {len(runs)} runs into {out}")
     return BuildReport(out=out, runs=len(runs), episodes=episodes, problems=len(known),
                        comparisons=n_pairs)

@@ -1,20 +1,25 @@
-"""Finding the runs a site is built from, and replaying recorded ones to get their transcripts.
+"""Finding the runs a site is built from, and earning each one's status in this build.
 
 A path given to `site build --runs` is one of:
 
 * a **recorded run** folder (`cassettes/<run-id>/`: a `run.json` with a `recording` section and
-  no `episodes/`): it is replayed offline into `<replays>/replay-<run-id>/` (the same folder
-  `hintbench replay` uses), unless that folder already holds a replay of exactly these files:
-  the replay writes `site-replay.json` with the run's hash (`benchmark.sealing.run_hash`), and a
-  later build reuses the folder while the hash still matches;
+  no `episodes/`);
 * a **run directory** (`run.json` plus `episodes/`), from `hintbench run` or `hintbench replay`;
 * a folder of either (one level down, sorted by name).
 
-A recorded run's status is `verified` when its `verification.json` matches its current hash,
-else `unverified`; a run directory is `local`. Runs that are not `complete` are skipped with a
-warning. A run directory that is a replay of a recorded run also given is dropped (the
-recorded run stands for it). A recorded run that does not replay is kept, with its summaries
-only, and its replay error shown on its page.
+Statuses are earned here, never read from a run's own files:
+
+* `verified`: this build found a pass of this exact run under this exact hintbench in the
+  verification cache (`benchmark.verify_cache`, which only `hintbench verify` writes and which
+  lives outside any run folder), or ran `verify` itself and it passed. The episode pages come
+  from the replay that verification made.
+* `failed`: verification failed; the reason is kept and shown, the run is never ranked, and
+  `site build` exits non-zero unless `--allow-failed`.
+* `local`: a run directory; nothing recorded, so nothing to verify: listed, never ranked.
+
+A file inside a run, `verification.json` included, is a receipt at most. Runs that are not
+`complete` are skipped with a warning. A run directory that is a replay of a recorded run also
+given is dropped (the recorded run stands for it). No symbolic link inside a run is followed.
 """
 
 from __future__ import annotations
@@ -27,9 +32,8 @@ from typing import Any
 
 from benchmark.errors import BadInputError, HintbenchError
 
-__all__ = ["MARKER", "RunSource", "find_run_paths", "collect_runs", "ensure_replay"]
+__all__ = ["RunSource", "find_run_paths", "collect_runs"]
 
-MARKER = "site-replay.json"
 DEFAULT_RUNS = Path("cassettes")
 
 Log = Callable[[str], None]
@@ -40,23 +44,28 @@ class RunSource:
     kind: str  # "recorded" | "local"
     path: Path  # the recorded folder or the run directory, as given
     doc: dict[str, Any]  # its run.json
-    status: str  # "verified" | "unverified" | "local"
-    run_dir: Path | None  # run.json + episodes/ (the replay, for a recorded run); None if none
+    status: str  # "verified" | "failed" | "local"
+    run_dir: Path | None  # run.json + episodes/ (the verified replay, for a recorded run)
     run_hash: str | None = None  # recorded runs: the hash of their files now
-    replay_error: str | None = None
+    failure: str | None = None  # why verification failed
 
     @property
     def shown_path(self) -> str:
-        return self.path.as_posix()
+        """The run's place as a reader's checkout has it (never this machine's own path):
+        `cassettes/<run-id>` for a recorded run, `runs/<name>` for a run directory."""
+        return f"cassettes/{self.path.name}" if self.kind == "recorded" else f"runs/{self.path.name}"
 
 
 def _read(path: Path) -> dict[str, Any]:
+    run_json = path / "run.json"
+    if run_json.is_symlink():
+        raise BadInputError(f"{run_json} is a symbolic link; a run holds regular files only")
     try:
-        data = json.loads((path / "run.json").read_text(encoding="utf-8"))
+        data = json.loads(run_json.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
-        raise BadInputError(f"{path / 'run.json'}: cannot read ({exc})") from None
+        raise BadInputError(f"{run_json}: cannot read ({exc})") from None
     if not isinstance(data, dict) or data.get("kind") != "hintbench-run":
-        raise BadInputError(f"{path / 'run.json'} is not a hintbench run")
+        raise BadInputError(f"{run_json} is not a hintbench run")
     return data
 
 
@@ -69,13 +78,15 @@ def find_run_paths(paths: Sequence[Path] | None) -> list[Path]:
     if not paths:
         if not DEFAULT_RUNS.is_dir():
             return []
-        return sorted(d for d in DEFAULT_RUNS.iterdir() if (d / "run.json").is_file())
+        return sorted(d for d in DEFAULT_RUNS.iterdir()
+                      if not d.is_symlink() and (d / "run.json").is_file())
     found: list[Path] = []
     for p in paths:
         if (p / "run.json").is_file():
             found.append(p)
         elif p.is_dir():
-            children = sorted(d for d in p.iterdir() if (d / "run.json").is_file())
+            children = sorted(d for d in p.iterdir()
+                              if not d.is_symlink() and (d / "run.json").is_file())
             if not children:
                 raise BadInputError(f"{p} holds no run (no run.json in it or one level down)")
             found.extend(children)
@@ -87,36 +98,30 @@ def find_run_paths(paths: Sequence[Path] | None) -> list[Path]:
     return list(unique.values())
 
 
-def _marker_hash(target: Path) -> str | None:
-    try:
-        data = json.loads((target / MARKER).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return data.get("run_hash") if isinstance(data, dict) else None
+def earn_status(path: Path, doc: dict[str, Any], *, jobs: int = 1,
+                log: Log = lambda _m: None) -> tuple[str, Path | None, str | None]:
+    """(status, the verified replay's run directory, the failure) of a recorded run, from the
+    verification cache or, on a miss, from running `hintbench verify` on it now."""
+    from benchmark import verify_cache
+    from benchmark.verify import verify_run
+
+    entry = verify_cache.lookup(path, doc)
+    if entry is None:
+        log(f"verifying {path} (not verified by this hintbench yet)")
+        try:
+            verify_run(path, jobs=jobs)
+        except HintbenchError as exc:
+            return "failed", None, str(exc)
+        entry = verify_cache.lookup(path, doc)
+        if entry is None:  # the cache could not be written: verified, but now only
+            return "failed", None, "verified, but the verification cache could not be read"
+    return "verified", entry.replay_dir, None
 
 
-def ensure_replay(folder: Path, replays: Path, *, run_hash: str, jobs: int = 1,
-                  log: Log = lambda _m: None) -> Path:
-    """The run directory replayed from a recorded run: reused when its marker's hash matches,
-    otherwise replayed afresh (raises the replay's error when it does not reproduce)."""
-    from benchmark.fileio import write_text_atomic
-    from benchmark.recording import replay_run
-
-    target = replays / f"replay-{folder.name}"
-    if _marker_hash(target) == run_hash and (target / "run.json").is_file():
-        return target
-    (target / MARKER).unlink(missing_ok=True)
-    log(f"replaying {folder} -> {target} (first build, or the run changed)")
-    replay_run(folder, out=target, jobs=jobs)
-    marker = {"run_hash": run_hash, "schema_version": 1, "source": folder.as_posix()}
-    write_text_atomic(target / MARKER, json.dumps(marker, indent=1, sort_keys=True) + "\n")
-    return target
-
-
-def collect_runs(paths: Sequence[Path] | None, *, replays: Path = Path("runs"), jobs: int = 1,
-                 log: Log = lambda _m: None) -> list[RunSource]:
-    """Classify, replay (when needed) and return the runs, in the order found."""
-    from benchmark.sealing import is_verified, run_hash
+def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lambda _m: None
+                 ) -> list[RunSource]:
+    """Classify, verify (when the cache has no pass) and return the runs, in the order found."""
+    from benchmark.sealing import run_hash
 
     sources: list[RunSource] = []
     for path in find_run_paths(paths):
@@ -125,17 +130,14 @@ def collect_runs(paths: Sequence[Path] | None, *, replays: Path = Path("runs"), 
             log(f"skipping {path}: the run is not complete")
             continue
         if _is_recorded(path, doc):
-            h = run_hash(path)
-            status = "verified" if is_verified(path) else "unverified"
-            try:
-                run_dir: Path | None = ensure_replay(path, replays, run_hash=h, jobs=jobs, log=log)
-                error = None
-            except HintbenchError as exc:
-                run_dir, error = None, str(exc)
-                log(f"warning: {path} did not replay, so it has no episode pages: {exc}")
-            sources.append(RunSource("recorded", path, doc, status, run_dir, h, error))
+            status, run_dir, failure = earn_status(path, doc, jobs=jobs, log=log)
+            if failure:
+                log(f"warning: {path} failed verification, so it is shown as failed and never "
+                    f"ranked: {failure}")
+            sources.append(RunSource("recorded", path, doc, status, run_dir, run_hash(path),
+                                     failure))
         else:
-            if not (path / "episodes").is_dir():
+            if not (path / "episodes").is_dir() or (path / "episodes").is_symlink():
                 raise BadInputError(f"{path} has a run.json but no episodes/: not a run directory")
             sources.append(RunSource("local", path, doc, "local", path))
     recorded = {s.path.resolve() for s in sources if s.kind == "recorded"}

@@ -1,130 +1,107 @@
-"""Comparable sets of runs, their tie groups, and the comparison pages' contexts.
+"""The comparison pages: one per pair of ranked runs in a track, and the index of tie groups.
 
-See `benchmark.site.stats` for the tests. A comparable set is every run with the same
-(problems_hash, protocol, benchmark_version); each pair in it is tested, and each pair's p-value
-is also Holm-adjusted over all pairs of the set (the family a reader browsing the site sees).
+See `benchmark.site.board` for how pairs are tested and tie groups formed. A pair page compares
+the two runs on the problems both have a rate for (error-only problems dropped from both): the
+sign-flip test's raw and Holm-adjusted p, the paired difference of S% with its interval, the
+per-problem rates side by side, and N and PL over the problems both runs solved.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from fractions import Fraction
 from typing import Any
 
-from benchmark.runs.metrics import group_key, group_order
 from benchmark.runs.table import display_name
-from benchmark.site.formatting import fixed, p_relation, p_value, percent
-from benchmark.site.pages import episode_href, is_page_safe, pair_file, run_row
+from benchmark.site.board import ALPHA, PairTest, SuiteSection, TrackTable
+from benchmark.site.formatting import fixed, p_relation, p_value
 from benchmark.site.runinfo import SiteRun
-from benchmark.site.stats import ALPHA, Pairing, comparable_key, holm, pair_episodes, tie_groups
 
-__all__ = ["ComparableSet", "comparable_sets", "compare_context", "compare_index_context"]
-
-
-@dataclass
-class ComparableSet:
-    letter: str
-    key: tuple[str, str, str]
-    runs: list[str]  # site ids in rank order
-    groups: list[dict[str, Any]] = field(default_factory=list)
-    pairs: dict[tuple[str, str], Pairing] = field(default_factory=dict)  # (a, b) with a < b
-    holm_all: dict[tuple[str, str], float] = field(default_factory=dict)
+__all__ = ["compare_context", "compare_index_context", "pair_file", "signed_points"]
 
 
-def comparable_sets(runs: Sequence[SiteRun]) -> list[ComparableSet]:
-    """Group runs by comparable key (in index order), pair every two, and form tie groups."""
-    by_key: dict[tuple[str, str, str], list[SiteRun]] = {}
-    for run in runs:
-        by_key.setdefault(comparable_key({"manifest": run.manifest, "config": run.config,
-                                          "episodes": run.episodes}), []).append(run)
-    sets = []
-    letters = "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
-    for i, (key, members) in enumerate(by_key.items()):
-        letter = letters[i] if i < 26 else f"Z{i}"
-        overall = {r.id: r.results.get("overall") or {} for r in members}
-        episodes = {r.id: r.episodes for r in members}
-        groups = tie_groups(overall, episodes)
-        ranked = [m for g in groups for m in g["members"]]
-        ranked += [r.id for r in members if r.id not in ranked]
-        cs = ComparableSet(letter=letter, key=key, runs=ranked, groups=groups)
-        names = sorted(r.id for r in members)
-        pair_keys = [(a, b) for j, a in enumerate(names) for b in names[j + 1:]]
-        for a, b in pair_keys:
-            cs.pairs[(a, b)] = pair_episodes(episodes[a], episodes[b])
-        adjusted = holm([cs.pairs[k].p_value for k in pair_keys])
-        cs.holm_all = dict(zip(pair_keys, adjusted, strict=True))
-        sets.append(cs)
-    single = len(sets) == 1
-    by_id = {r.id: r for r in runs}
-    for cs in sets:
-        for g in cs.groups:
-            for m in g["members"]:
-                by_id[m].tie_group = str(g["group"]) if single else f"{cs.letter}{g['group']}"
-                by_id[m].comparable_set = cs.letter
-    return sets
+def pair_file(track_key: str, a: str, b: str) -> str:
+    lo, hi = sorted((a, b))
+    return f"compare/{track_key}/{lo}__vs__{hi}.html"
 
 
-def compare_context(cs: ComparableSet, a: SiteRun, b: SiteRun) -> dict[str, Any]:
-    """The page for runs a and b (a ranked above b)."""
-    key = tuple(sorted((a.id, b.id)))
-    raw = cs.pairs[key]  # type: ignore[index]
-    pair = raw if key[0] == a.id else pair_episodes(a.episodes, b.episodes)
-    q = cs.holm_all[key]  # type: ignore[index]
-    per_group: dict[str, list[int]] = {}
-    outcome_a = {(e["problem"], e["trial"]): e for e in a.episodes}
-    outcome_b = {(e["problem"], e["trial"]): e for e in b.episodes}
-    for k, ea in outcome_a.items():
-        eb = outcome_b.get(k)
-        if eb is None or "error" in (ea["outcome"], eb["outcome"]):
-            continue
-        row = per_group.setdefault(group_key(ea), [0, 0, 0])
-        row[0] += 1
-        row[1] += ea["outcome"] == "success"
-        row[2] += eb["outcome"] == "success"
-    groups = [{"label": display_name(g), "pairs": v[0], "a": v[1], "b": v[2]}
-              for g, v in ((g, per_group[g]) for g in group_order(per_group))]
-    discordant = []
-    for problem, trial, winner in pair.discordant:
-        discordant.append({"problem": problem, "trial": trial, "winner": winner,
-                           "a_href": episode_href(a.id, problem, trial)
-                           if a.has_transcripts and is_page_safe({"problem": problem,
-                                                                  "trial": trial}) else None,
-                           "b_href": episode_href(b.id, problem, trial)
-                           if b.has_transcripts and is_page_safe({"problem": problem,
-                                                                  "trial": trial}) else None})
-    return {"a": run_row(a), "b": run_row(b), "pair": pair, "p": p_relation(pair.p_value),
-            "q": p_relation(q), "significant": q < ALPHA, "raw_significant": pair.p_value < ALPHA,
-            "family": len(cs.pairs), "groups": groups, "discordant": discordant,
-            "letter": cs.letter, "a_rate": percent(pair.both + pair.a_only, pair.pairs),
-            "b_rate": percent(pair.both + pair.b_only, pair.pairs)}
+def signed_points(x: Fraction | float | None) -> str:
+    """A difference of proportions in percentage points with its sign: "+3.0", "-12.5"."""
+    if x is None:
+        return "-"
+    value = Fraction(x) * 100
+    text = fixed(value, 1)
+    return text if text.startswith("-") else f"+{text}"
 
 
-def compare_index_context(sets: Sequence[ComparableSet], runs: Sequence[SiteRun]
-                          ) -> dict[str, Any]:
-    by_id = {r.id: r for r in runs}
+def interval_points(test: PairTest) -> str:
+    if test.difference is None:
+        return "-"
+    return f"{signed_points(test.difference.lo)} to {signed_points(test.difference.hi)}"
+
+
+def _solved_means(episodes: Sequence[Mapping[str, Any]], problems: set[str]) -> tuple[str, str]:
+    """Mean N and PL over the successful episodes of `problems`."""
+    wins = [e for e in episodes if e.get("outcome") == "success" and e.get("problem") in problems]
+    if not wins:
+        return "-", "-"
+    n = sum(Fraction(e["N"]) for e in wins) / len(wins)
+    pl = [Fraction(e["PL"]) for e in wins if e.get("PL") is not None]
+    return fixed(n), fixed(sum(pl, Fraction(0)) / len(pl)) if pl else "-"
+
+
+def compare_context(table: TrackTable, a: SiteRun, b: SiteRun) -> dict[str, Any]:
+    """The page for runs a and b of one track (a ranked above b)."""
+    test = table.pairs[(a.id, b.id)]
+    suite = table.suite
+    ra, rb = a.rates.get(suite, {}), b.rates.get(suite, {})
+    common = sorted(set(ra) & set(rb))
+    rows = [{"problem": p, "label": display_name(p), "a": fixed(ra[p] * 100, 1),
+             "b": fixed(rb[p] * 100, 1), "diff": signed_points(ra[p] - rb[p]),
+             "differs": ra[p] != rb[p]} for p in common]
+    both_solved = {p for p in common if ra[p] > 0 and rb[p] > 0}
+    n_a, pl_a = _solved_means(a.episodes, both_solved)
+    n_b, pl_b = _solved_means(b.episodes, both_solved)
+    return {
+        "a": {"id": a.id, "href": f"runs/{a.id}/index.html", "status": a.status,
+              "s": fixed((a.suite_score(suite) or 0) * 100, 1), "N": n_a, "PL": pl_a},
+        "b": {"id": b.id, "href": f"runs/{b.id}/index.html", "status": b.status,
+              "s": fixed((b.suite_score(suite) or 0) * 100, 1), "N": n_b, "PL": pl_b},
+        "suite": suite, "track_key": table.key, "standard": table.standard,
+        "differs": table.differs, "p": p_relation(test.p), "q": p_relation(test.q),
+        "significant": test.q < ALPHA, "raw_significant": test.p < ALPHA, "method": test.method,
+        "problems": test.problems, "family": len(table.pairs),
+        "difference": signed_points((a.suite_score(suite) or 0) - (b.suite_score(suite) or 0)),
+        "interval": interval_points(test), "rows": rows, "both_solved": len(both_solved),
+        "smallest_p": p_value(table.smallest_p),
+    }
+
+
+def compare_index_context(sections: Sequence[SuiteSection]) -> dict[str, Any]:
     out = []
-    for cs in sets:
-        matrix = []
-        for a in cs.runs:
-            cells: list[dict[str, Any] | None] = []
-            for b in cs.runs:
-                if a == b:
-                    cells.append(None)
-                    continue
-                k = tuple(sorted((a, b)))
-                q = cs.holm_all[k]  # type: ignore[index]
-                cells.append({"q": p_value(q), "significant": q < ALPHA,
-                              "href": pair_file(a, b)})
-            matrix.append({"run": a, "cells": cells})
-        out.append({
-            "letter": cs.letter, "problems": cs.key[0], "protocol": cs.key[1],
-            "benchmark_version": cs.key[2],
-            "runs": [run_row(by_id[r]) for r in cs.runs],
-            "groups": [{"group": g["group"], "best": g["best"], "members": g["members"],
-                        "tests": [{"run": r, "p": p_relation(t["p_value"]),
-                                   "q": p_relation(t["p_holm"]), "tied": t["p_holm"] >= ALPHA}
-                                  for r, t in g["tests"].items()]}
-                       for g in cs.groups],
-            "matrix": matrix, "ids": cs.runs,
-        })
-    return {"sets": out, "alpha": fixed(ALPHA, 2)}
+    for section in sections:
+        for table in section.tables:
+            if len(table.ranked) < 2 and not table.groups:
+                continue
+            ids = [r.run.id for r in table.ranked]
+            matrix = []
+            for a in ids:
+                cells: list[dict[str, Any] | None] = []
+                for b in ids:
+                    if a == b:
+                        cells.append(None)
+                        continue
+                    test = table.pairs.get((a, b)) or table.pairs[(b, a)]
+                    cells.append({"q": p_value(test.q), "significant": test.q < ALPHA,
+                                  "href": pair_file(table.key, a, b)})
+                matrix.append({"run": a, "cells": cells})
+            out.append({
+                "key": table.key, "suite": section.suite, "standard": table.standard,
+                "differs": table.differs, "ids": ids, "matrix": matrix,
+                "smallest_p": p_value(table.smallest_p), "problems": table.problems,
+                "groups": [{"group": g["group"], "best": g["best"], "members": g["members"],
+                            "tests": [{"run": r, "p": p_relation(t["p_value"]),
+                                       "q": p_relation(t["p_holm"]), "tied": t["p_holm"] >= ALPHA}
+                                      for r, t in g["tests"].items()]} for g in table.groups],
+            })
+    return {"tracks": out, "alpha": fixed(ALPHA, 2)}

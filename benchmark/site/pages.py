@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from benchmark.paper.tables import PaperTable, PaperTables, implausible_means, pooled
 from benchmark.problems.model import ID_PATTERN, Problem
+from benchmark.runs import inference
 from benchmark.runs.metrics import (
     HANDCRAFTED_ORDER,
     group_key,
@@ -23,11 +24,15 @@ from benchmark.runs.table import display_name
 from benchmark.site.charts import failure_chart, obstacle_chart, success_at_k_chart
 from benchmark.site.formatting import count, fixed, interval, p_value, percent
 from benchmark.site.runinfo import SiteRun, reproduce_command
-from benchmark.site.stats import ALPHA
 from benchmark.site.svg import map_svg
 
 if TYPE_CHECKING:
-    from benchmark.site.comparisons import ComparableSet
+    from benchmark.site.board import Row, SuiteSection, TrackTable
+
+SUITE_LABELS = {"handcrafted": "Handcrafted problems", "random": "Random problems (hintbench's "
+                "generator)", "paper-random": "The paper's random problems"}
+STATUS_TEXT = {"verified": "verified", "failed": "failed verification", "local": "local",
+               "transcribed": "transcribed, re-checked", "reported": "reported"}
 
 OBS_ROWS = tuple(f"{k} Obs" for k in range(1, 6))
 PAPER_ROWS = (*HANDCRAFTED_ORDER, *OBS_ROWS)
@@ -45,11 +50,6 @@ def is_page_safe(summary: Mapping[str, Any]) -> bool:
     pid, trial = summary.get("problem"), summary.get("trial")
     return (isinstance(pid, str) and bool(ID_PATTERN.match(pid)) and isinstance(trial, int)
             and not isinstance(trial, bool) and 0 <= trial < 100_000)
-
-
-def pair_file(a: str, b: str) -> str:
-    lo, hi = sorted((a, b))
-    return f"compare/{lo}__vs__{hi}.html"
 
 
 def stat_cells(s: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -73,6 +73,14 @@ def stat_cells(s: Mapping[str, Any] | None) -> dict[str, Any]:
     }
 
 
+def printed_number(x: float | None) -> str:
+    """A number from the paper's tables as printed: 2.33 stays 2.33, 1.0 stays 1.0."""
+    if x is None:
+        return "-"
+    text = repr(float(x))
+    return text if "." in text else f"{text}.0"
+
+
 def _num_sort(text: str) -> float:
     try:
         return float(text)
@@ -81,17 +89,75 @@ def _num_sort(text: str) -> float:
 
 
 def run_row(run: SiteRun) -> dict[str, Any]:
-    """The run's leaderboard row (display strings and sort keys)."""
+    """The run's identity and overall numbers (display strings and sort keys)."""
     cells = stat_cells(run.results.get("overall"))
+    score = run.overall_score
+    ivl = run.overall_interval
     return {
         "id": run.id, "href": f"runs/{run.id}/index.html", "model": run.model,
-        "provider": run.provider, "preset": run.preset, "suites": run.suites,
-        "benchmark_version": run.benchmark_version, "date": run.date, "status": run.status,
-        "tie_group": run.tie_group or "-", "fine_tuned_on": run.fine_tuned_label,
+        "provider": run.provider, "served_by": run.served_by, "preset": run.preset,
+        "suites": run.suites, "benchmark_version": run.benchmark_version, "date": run.date,
+        "status": run.status, "status_text": STATUS_TEXT.get(run.status, run.status),
+        "failure": run.source.failure, "fine_tuned_on": run.fine_tuned_label,
+        "reference": run.is_reference, "not_ranked": run.not_ranked_because,
+        "score": fixed(score * 100, 1) if score is not None else "-",
+        "interval": interval_text(ivl), "interval_method": ivl.method if ivl else "",
+        "approximate": bool(ivl and ivl.approximate),
         "N_sort": _num_sort(cells["N"]), "PL_sort": _num_sort(cells["PL"]),
         "wp_sort": _num_sort(cells["wp"]), "ratio_sort": _num_sort(cells["ratio"]),
         **cells,
     }
+
+
+def interval_text(ivl: inference.Interval | None) -> str:
+    """A 95% interval of a proportion in percent, "49.0-82.0"; "-" when there is none."""
+    if ivl is None:
+        return "-"
+    return interval([float(ivl.lo), float(ivl.hi)])
+
+
+def board_row(row: Row, kind: str, suite: str) -> dict[str, Any]:
+    """One row of a track table: `kind` is "ranked", "reference" or "unranked"."""
+    run = row.run
+    s = (run.results.get("suites") or {}).get(suite) or {}
+    n_problems = len(run.rates.get(suite, {}))
+    return {
+        "kind": kind, "rank": row.rank, "id": run.id, "href": f"runs/{run.id}/index.html",
+        "model": run.model, "preset": run.preset, "served_by": run.served_by,
+        "sdk": run.provider, "status": run.status,
+        "status_text": STATUS_TEXT.get(run.status, run.status), "note": row.note,
+        "failure": run.source.failure,
+        "s": fixed(row.score * 100, 1) if row.score is not None else "-",
+        "s_sort": float(row.score) if row.score is not None else -1.0,
+        "interval": interval_text(row.interval),
+        "method": row.interval.method if row.interval else "",
+        "approximate": bool(row.interval and row.interval.approximate),
+        "problems": n_problems, "episodes": s.get("n") or 0, "errors": s.get("errors") or 0,
+        "N": fixed(s.get("mean_N")), "N_sort": s.get("mean_N") if s.get("mean_N") is not None
+        else 1e9, "PL": fixed(s.get("mean_PL")),
+        "PL_sort": s.get("mean_PL") if s.get("mean_PL") is not None else 1e9,
+        "tie_group": row.tie_group or "", "fine_tuned_on": run.fine_tuned_label,
+    }
+
+
+def track_context(table: TrackTable) -> dict[str, Any]:
+    from benchmark.site.comparisons import interval_points, signed_points
+
+    rows = ([board_row(r, "ranked", table.suite) for r in table.ranked]
+            + [board_row(r, "reference", table.suite) for r in table.references]
+            + [board_row(r, "unranked", table.suite) for r in table.unranked])
+    effects = [{"model": e["model"], "a": e["a"].id, "b": e["b"].id,
+                "a_href": f"runs/{e['a'].id}/index.html", "b_href": f"runs/{e['b'].id}/index.html",
+                "preset_a": e["preset_a"], "preset_b": e["preset_b"],
+                "difference": signed_points((e["a"].suite_score(table.suite) or 0)
+                                            - (e["b"].suite_score(table.suite) or 0)),
+                "interval": interval_points(e["test"]), "p": p_value(e["test"].p),
+                "problems": e["test"].problems}
+               for e in table.preset_effects]
+    return {"key": table.key, "suite": table.suite, "standard": table.standard,
+            "differs": table.differs, "rows": rows, "effects": effects,
+            "problems": table.problems, "smallest_p": p_value(table.smallest_p),
+            "ranked": len(table.ranked)}
 
 
 def reported_rows(paper: PaperTables) -> list[dict[str, Any]]:
@@ -119,17 +185,21 @@ def reported_rows(paper: PaperTables) -> list[dict[str, Any]]:
 # --- index -----------------------------------------------------------------------------------
 
 
-def index_context(runs: Sequence[SiteRun], paper: PaperTables) -> dict[str, Any]:
-    rows = [run_row(r) for r in runs]
+def index_context(sections: Sequence[SuiteSection], runs: Sequence[SiteRun],
+                  paper: PaperTables) -> dict[str, Any]:
     reported = reported_rows(paper)
+    suites: list[dict[str, Any]] = [
+        {"suite": sec.suite, "label": SUITE_LABELS.get(sec.suite, sec.suite),
+         "tables": [track_context(t) for t in sec.tables]} for sec in sections]
+    all_rows = [r for sec in suites for t in sec["tables"] for r in t["rows"]]
     options = {
-        "model": sorted({r["model"] for r in rows} | {r["model"] for r in reported}),
-        "preset": sorted({r["preset"] for r in rows} | {r["preset"] for r in reported}),
-        "suite": sorted({s for r in rows + reported for s in r["suites"]}),
-        "status": [s for s in ("verified", "unverified", "local", "reported")
-                   if any(r["status"] == s for r in rows + reported)],
+        "model": sorted({r["model"] for r in all_rows} | {r["model"] for r in reported}),
+        "preset": sorted({r["preset"] for r in all_rows} | {r["preset"] for r in reported}),
+        "status": [s for s in ("verified", "failed", "local", "transcribed", "reported")
+                   if any(r["status"] == s for r in all_rows + reported)],
     }
-    return {"rows": rows, "reported": reported, "options": options}
+    return {"suites": suites, "reported": reported, "options": options,
+            "runs": len(runs), "alpha": "0.05"}
 
 
 # --- paper view ------------------------------------------------------------------------------
@@ -159,9 +229,9 @@ def paper_section(table: PaperTable, runs: Sequence[SiteRun], caveat_ids: dict[s
             marks = sorted({caveat_ids[c] for c in cell.caveats if c in caveat_ids})
             odd = flagged_fields.get((paper_row.key, column.model), set())
             reported.append({"s": "-" if cell.s_pct is None else str(cell.s_pct),
-                             "N": fixed(cell.N) if cell.N is not None else "-",
+                             "N": printed_number(cell.N),
                              "N_odd": "N" in odd, "PL_odd": "PL" in odd,
-                             "PL": fixed(cell.PL) if cell.PL is not None else "-",
+                             "PL": printed_number(cell.PL),
                              "marks": marks})
         mine = []
         for run in runs:
@@ -194,6 +264,7 @@ def paper_context(runs: Sequence[SiteRun], paper: PaperTables) -> dict[str, Any]
                     and bool(r.fine_tuned_on) == fine_tuned]
         sections.append(paper_section(table, matching, caveat_ids))
     return {"sections": sections, "source": paper.source, "pl_unit": paper.pl_unit,
+            "pl_mark": caveat_ids.get("pl-waypoints", ""),
             "caveats": [{"n": caveat_ids[k], "id": k, "text": paper.caveats[k]}
                         for k in sorted(paper.caveats)]}
 
@@ -234,7 +305,36 @@ def _obstacle_points(run: SiteRun) -> list[tuple[int, int, int, Sequence[float] 
     return out
 
 
-def run_context(run: SiteRun, paper: PaperTables, sets: Sequence[ComparableSet]
+def _tracks_of(run: SiteRun, sections: Sequence[SuiteSection]) -> list[dict[str, Any]]:
+    """The run's place in every track table it appears in, with its comparisons there."""
+    from benchmark.site.comparisons import interval_points, pair_file
+
+    out = []
+    for sec in sections:
+        for table in sec.tables:
+            kinds = (("ranked", table.ranked), ("reference", table.references),
+                     ("unranked", table.unranked))
+            mine = next(((k, r) for k, rows in kinds for r in rows if r.run.id == run.id), None)
+            if mine is None:
+                continue
+            kind, row = mine
+            comparisons = []
+            for (a, b), test in table.pairs.items():
+                if run.id not in (a, b):
+                    continue
+                other = b if a == run.id else a
+                comparisons.append({"other": other, "href": pair_file(table.key, a, b),
+                                    "p": p_value(test.p), "q": p_value(test.q),
+                                    "significant": test.q < 0.05,
+                                    "difference": interval_points(test) if a == run.id else
+                                    "see the pair page"})
+            out.append({"suite": sec.suite, "label": SUITE_LABELS.get(sec.suite, sec.suite),
+                        "key": table.key, "standard": table.standard, "differs": table.differs,
+                        "row": board_row(row, kind, sec.suite), "comparisons": comparisons})
+    return out
+
+
+def run_context(run: SiteRun, paper: PaperTables, sections: Sequence[SuiteSection]
                 ) -> dict[str, Any]:
     groups = run.results.get("groups") or {}
     episodes_by_group: dict[str, list[dict[str, Any]]] = {}
@@ -250,8 +350,8 @@ def run_context(run: SiteRun, paper: PaperTables, sets: Sequence[ComparableSet]
             row_key = key.partition(":")[2] if ":" in key else key
             cell = table_iv.cell(row_key, table_iv.columns[0].model)
             if cell is not None:
-                reported = {"s": str(cell.s_pct), "N": fixed(cell.N) if cell.N is not None
-                            else "-", "PL": fixed(cell.PL) if cell.PL is not None else "-"}
+                reported = {"s": str(cell.s_pct), "N": printed_number(cell.N),
+                            "PL": printed_number(cell.PL)}
         rows.append({
             "key": key, "label": display_name(key),
             "problem_href": f"problems/{key}.html" if ":" not in key else None,
@@ -265,17 +365,17 @@ def run_context(run: SiteRun, paper: PaperTables, sets: Sequence[ComparableSet]
     overall = run.results.get("overall") or {}
     failed = (overall.get("n") or 0) - (overall.get("successes") or 0)
     command, offline = reproduce_command(run)
-    my_set = next((s for s in sets if run.id in s.runs), None)
-    comparisons = []
-    if my_set is not None:
-        for other in my_set.runs:
-            if other == run.id:
-                continue
-            pair = my_set.pairs[tuple(sorted((run.id, other)))]  # type: ignore[index]
-            q = my_set.holm_all[tuple(sorted((run.id, other)))]  # type: ignore[index]
-            comparisons.append({"other": other, "href": pair_file(run.id, other),
-                                "p": p_value(pair.p_value), "q": p_value(q),
-                                "significant": q < ALPHA})
+    per_suite = []
+    for suite in run.suite_names:
+        score, ivl = run.suite_score(suite), run.suite_interval(suite)
+        s = (run.results.get("suites") or {}).get(suite) or {}
+        per_suite.append({"suite": suite, "label": SUITE_LABELS.get(suite, suite),
+                          "s": fixed(score * 100, 1) if score is not None else "-",
+                          "interval": interval_text(ivl), "method": ivl.method if ivl else "",
+                          "approximate": bool(ivl and ivl.approximate),
+                          "problems": len(run.rates.get(suite, {})), "episodes": s.get("n") or 0,
+                          "errors": s.get("errors") or 0, "pooled": percent(
+                              s.get("successes") or 0, s.get("n") or 0)})
     hashes = {"run_hash": run.source.run_hash,
               "template_hash": run.manifest.get("template_hash"),
               "problems_hash": run.manifest.get("problems_hash"),
@@ -283,14 +383,14 @@ def run_context(run: SiteRun, paper: PaperTables, sets: Sequence[ComparableSet]
     manifest = {k: v for k, v in run.manifest.items() if k not in ("packages", "suites")}
     return {
         "run": run_row(run), "rows": rows, "table_iv": table_iv is not None,
+        "per_suite": per_suite, "tracks": _tracks_of(run, sections),
         "charts": {"k": success_at_k_chart(overall.get("success_at_k") or []),
                    "obstacles": obstacle_chart(_obstacle_points(run)),
                    "failures": failure_chart(overall.get("failure_breakdown") or {}, failed)},
         "failure_breakdown": sorted((overall.get("failure_breakdown") or {}).items()),
         "failed": failed,
         "command": command, "offline": offline, "source": run.source.shown_path,
-        "kind": run.source.kind, "replay_error": run.source.replay_error,
-        "replay_dir": run.source.run_dir.as_posix() if run.source.run_dir else None,
+        "kind": run.source.kind, "failure": run.source.failure,
         "config": flat(run.config), "manifest": flat(manifest),
         "packages": [(k, "not installed" if v is None else v)
                      for k, v in sorted((run.manifest.get("packages") or {}).items())],
@@ -299,10 +399,9 @@ def run_context(run: SiteRun, paper: PaperTables, sets: Sequence[ComparableSet]
             "model_sent": run.recording.get("model_sent"),
             "models_reported": list(run.recording.get("models_reported") or []),
             "base_url": run.recording.get("base_url"),
+            "served_by": run.served_by,
             "retry_policy": flat(run.recording.get("retry_policy") or {}),
         } if run.recording else None,
-        "comparisons": comparisons,
-        "set_letter": my_set.letter if my_set else None,
     }
 
 

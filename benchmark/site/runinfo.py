@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shlex
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 from benchmark.problems.model import Problem
+from benchmark.runs import inference
 from benchmark.site.collect import RunSource
 from benchmark.site.formatting import slug as make_slug
+from benchmark.site.tracks import Track, is_reference, track_of
+
+SUITE_ORDER = ("handcrafted", "random", "paper-random")
 
 __all__ = ["SiteRun", "site_runs", "load_problem_for", "reproduce_command"]
 
@@ -37,7 +44,100 @@ class SiteRun:
 
     @property
     def provider(self) -> str:
+        """The PROVIDER part of PROVIDER:MODEL: which SDK (or in-process baseline) was used."""
         return str(self.config.get("model", "")).partition(":")[0]
+
+    @property
+    def served_by(self) -> str:
+        """Who served the model, in words ("baseline", "serve-baseline (loopback)", "OpenAI",
+        "local server (loopback)" ...), from the recorded base URL and model ids."""
+        from urllib.parse import urlsplit
+
+        if self.provider == "baseline":
+            return "baseline (in-process)"
+        if self.recording and self.recording.get("served_by"):
+            return str(self.recording["served_by"])
+        url = str((self.recording or {}).get("base_url") or self.config.get("base_url") or "")
+        host = (urlsplit(url).hostname or "") if url else ""
+        known = {"api.openai.com": "OpenAI", "api.anthropic.com": "Anthropic",
+                 "generativelanguage.googleapis.com": "Google"}
+        if host in known:
+            return known[host]
+        if host in ("127.0.0.1", "localhost", "::1") or host.startswith("127."):
+            return "serve-baseline (loopback)" if self.is_reference or any(
+                str(m).startswith("ft:") for m in (self.recording or {}).get("models_reported")
+                or []) else "local server (loopback)"
+        return host or "unknown"
+
+    @cached_property
+    def is_reference(self) -> bool:
+        """A baseline (see `tracks.is_reference`): a reference row, never ranked."""
+        return is_reference(self.config, self.recording)
+
+    @cached_property
+    def content_hash(self) -> str:
+        """The run's content hash: the recorded run's hash, or the sha256 of a run
+        directory's run.json. Seeds every resampling of this run."""
+        if self.source.run_hash:
+            return self.source.run_hash
+        text = json.dumps(self.source.doc, sort_keys=True, ensure_ascii=False)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    @cached_property
+    def seed(self) -> int:
+        return inference.seed_from(self.content_hash)
+
+    # --- problem-level statistics (benchmark.runs.inference) ----------------------------------
+    @cached_property
+    def rates(self) -> dict[str, dict[str, Fraction]]:
+        """suite -> problem -> success rate over its non-error trials."""
+        return inference.problem_rates(self.episodes)
+
+    @property
+    def suite_names(self) -> list[str]:
+        """The suites of the run's episodes, handcrafted, random, paper-random, then others."""
+        present = {str(e.get("suite")) for e in self.episodes}
+        return sorted(present, key=lambda x: (SUITE_ORDER.index(x) if x in SUITE_ORDER
+                                              else len(SUITE_ORDER), x))
+
+    def track(self, suite: str) -> Track:
+        ids = [str(e.get("problem")) for e in self.episodes if e.get("suite") == suite]
+        return track_of(self.config, self.manifest, suite, ids)
+
+    @property
+    def error_episodes(self) -> int:
+        return sum(1 for e in self.episodes if e.get("outcome") == "error")
+
+    def suite_score(self, suite: str) -> Fraction | None:
+        return inference.score({suite: self.rates.get(suite, {})})
+
+    def suite_interval(self, suite: str) -> inference.Interval | None:
+        return inference.score_interval({suite: self.rates.get(suite, {})},
+                                        inference.seed_from(self.content_hash, suite))
+
+    @cached_property
+    def overall_score(self) -> Fraction | None:
+        """The equal-weight mean of the suites' S%."""
+        return inference.score(self.rates)
+
+    @cached_property
+    def overall_interval(self) -> inference.Interval | None:
+        return inference.score_interval(self.rates, self.seed)
+
+    @property
+    def not_ranked_because(self) -> str | None:
+        """Why the run gets no rank (None when it is ranked in its tracks)."""
+        if self.is_reference:
+            return "a reference baseline"
+        if self.status == "failed":
+            return "failed verification"
+        if self.status != "verified":
+            return {"local": "a local run (not recorded, so not verified)",
+                    "transcribed": "a transcript, re-checked, not a replay"}.get(
+                        self.status, f"status {self.status}")
+        if self.error_episodes:
+            return f"{self.error_episodes} error episode(s): resume the recording first"
+        return None
 
     @property
     def model(self) -> str:
@@ -90,10 +190,13 @@ class SiteRun:
             self._transcripts[key] = None
             if self.source.run_dir is not None:
                 path = self.source.run_dir / "episodes" / problem / f"trial-{trial}.json"
+                if not _is_own_file(self.source.run_dir, path):
+                    return None  # a symbolic link (or anything but a plain file) is not read
                 try:
-                    self._transcripts[key] = json.loads(path.read_text(encoding="utf-8"))
+                    data = json.loads(path.read_text(encoding="utf-8"))
                 except (OSError, ValueError):
-                    pass
+                    data = None
+                self._transcripts[key] = data if isinstance(data, dict) else None
         return self._transcripts[key]
 
     def forget_transcript(self, problem: str, trial: int) -> None:
@@ -104,17 +207,31 @@ class SiteRun:
         if self.source.kind != "recorded":
             return None
         p = self.source.path / "images" / f"{digest}.png"
-        return p if p.is_file() else None
+        return p if _is_own_file(self.source.path, p) else None
+
+
+def _is_own_file(root: Path, path: Path) -> bool:
+    """A plain file inside `root`, reached without following any symbolic link."""
+    current = path
+    while True:
+        if current.is_symlink():
+            return False
+        if current == root or current.parent == current:
+            break
+        current = current.parent
+    return path.is_file()
 
 
 def site_runs(sources: Sequence[RunSource]) -> list[SiteRun]:
-    """One SiteRun per source, with unique, file-name-safe ids (a clash gets "-2", "-3"...)."""
+    """One SiteRun per source, with unique, file-name-safe ids (a clash gets "-2", "-3"...).
+
+    A recorded run's id is its folder's name, never what its run.json claims: verification
+    requires the two to be equal, and a run that failed it must not take another run's slug."""
     runs: list[SiteRun] = []
     taken: set[str] = set()
     for s in sources:
         rec = s.doc.get("recording")
-        base = make_slug(str(rec.get("run_id") or s.path.name) if rec and s.kind == "recorded"
-                         else s.path.name)
+        base = make_slug(s.path.name)
         name, k = base, 1
         while name in taken:
             k += 1

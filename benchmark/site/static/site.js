@@ -1,5 +1,6 @@
 // hintbench site: sortable and filterable tables, in plain JavaScript, no dependencies.
 // Without JavaScript every table is still complete, in its default order.
+// Filters live in the page's address (?model=...&preset=...), so a filtered view can be linked.
 (function () {
   "use strict";
 
@@ -14,11 +15,21 @@
     return raw.toLowerCase();
   }
 
+  // The first click sorts a column in its natural direction: descending for most numbers
+  // (S%: higher is better), ascending for text and for columns marked data-sort-first="asc"
+  // (N, PL, rank: lower is better); the next click reverses it.
+  function firstDirection(header, type) {
+    var declared = header.getAttribute("data-sort-first");
+    if (declared) { return declared; }
+    return type === "num" ? "desc" : "asc";
+  }
+
   function sortTable(table, index, type, header) {
     var body = table.tBodies[0];
     var rows = Array.prototype.slice.call(body.rows);
-    var descending = header.getAttribute("aria-sort") !== "descending";
-    if (header.getAttribute("aria-sort") === null && type === "text") { descending = false; }
+    var current = header.getAttribute("aria-sort");
+    var descending = current === null ? firstDirection(header, type) === "desc"
+      : current !== "descending";
     rows.forEach(function (r, i) { r.dataset.order = r.dataset.order || String(i); });
     rows.sort(function (a, b) {
       var x = cellValue(a, index, type), y = cellValue(b, index, type);
@@ -45,19 +56,23 @@
     });
   }
 
-  function applyFilters(form) {
+  function wantedFilters(form) {
     var wanted = {};
     Array.prototype.forEach.call(form.querySelectorAll("select[data-filter]"), function (s) {
       if (s.value) { wanted[s.getAttribute("data-filter")] = s.value; }
     });
+    return wanted;
+  }
+
+  function applyFilters(form) {
+    var wanted = wantedFilters(form);
     var shown = 0, total = 0;
     Array.prototype.forEach.call(document.querySelectorAll("table.filterable"), function (table) {
       Array.prototype.forEach.call(table.tBodies[0].rows, function (row) {
         if (!row.hasAttribute("data-status")) { return; }
         total += 1;
         var ok = Object.keys(wanted).every(function (key) {
-          var value = row.getAttribute("data-" + key) || "";
-          return key === "suite" ? value.split(" ").indexOf(wanted[key]) >= 0 : value === wanted[key];
+          return (row.getAttribute("data-" + key) || "") === wanted[key];
         });
         row.hidden = !ok;
         if (ok) { shown += 1; }
@@ -67,12 +82,32 @@
     if (out) { out.textContent = shown + " of " + total + " rows shown"; }
   }
 
+  function readAddress(form) {
+    var params = new URLSearchParams(window.location.search);
+    Array.prototype.forEach.call(form.querySelectorAll("select[data-filter]"), function (s) {
+      var value = params.get(s.getAttribute("data-filter"));
+      if (value !== null && Array.prototype.some.call(s.options, function (o) { return o.value === value; })) {
+        s.value = value;
+      }
+    });
+  }
+
+  function writeAddress(form) {
+    var wanted = wantedFilters(form);
+    var params = new URLSearchParams();
+    Object.keys(wanted).sort().forEach(function (key) { params.set(key, wanted[key]); });
+    var query = params.toString();
+    var address = window.location.pathname + (query ? "?" + query : "") + window.location.hash;
+    try { window.history.replaceState(null, "", address); } catch (e) { /* file:// in some browsers */ }
+  }
+
   document.addEventListener("DOMContentLoaded", function () {
     Array.prototype.forEach.call(document.querySelectorAll("table.sortable"), makeSortable);
     var form = document.getElementById("filters");
     if (form) {
       form.hidden = false;
-      form.addEventListener("change", function () { applyFilters(form); });
+      readAddress(form);
+      form.addEventListener("change", function () { applyFilters(form); writeAddress(form); });
       form.addEventListener("submit", function (e) { e.preventDefault(); });
       applyFilters(form);
     }
