@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
 """Benchmark the site build on every shipped run (cassettes/).
 
-    python tools/bench_site.py [--out DIR] [--replays DIR] [--repeats N] [--json]
+    python tools/bench_site.py [--out DIR] [--repeats N] [--json]
 
-First it makes sure every shipped run has its replay (`runs/replay-<run-id>/`, reused when its
-hash marker matches; the first replay is timed separately and not counted). Then it builds the
-whole site `--repeats` times (default 2) and reports the best build time, the size of
-index.html and the median (and largest) episode page.
+First it makes sure every shipped run is verified (the verification cache holds a pass, or the
+run is verified now; that first collect is timed separately). Then it builds the whole site
+`--repeats` times (default 2) and reports the best build time, the size of index.html and the
+median (and largest) episode page.
 
 Targets (printed as met / not met, never asserted): build <= 20 s, index <= 300 KB, median
 episode page <= 100 KB. The machine is small and shared: expect +-30% noise on the time.
@@ -35,7 +35,6 @@ TARGET_EPISODE_KB = 100.0
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument("--out", type=Path, default=ROOT / "_site")
-    parser.add_argument("--replays", type=Path, default=ROOT / "runs")
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = parser.parse_args()
@@ -45,15 +44,14 @@ def main() -> int:
         print("no shipped runs under cassettes/", file=sys.stderr)
         return 1
     t0 = time.perf_counter()
-    sources = collect_runs(paths, replays=args.replays,
-                           log=lambda m: print(m, file=sys.stderr))
+    sources = collect_runs(paths, log=lambda m: print(m, file=sys.stderr))
     first_replay_s = time.perf_counter() - t0
 
     times = []
     for _ in range(max(1, args.repeats)):
         t0 = time.perf_counter()
-        # Collecting again is part of a build (hashing every run, reusing its replay).
-        sources = collect_runs(paths, replays=args.replays)
+        # Collecting again is part of a build (hashing every run, finding its cache entry).
+        sources = collect_runs(paths)
         report = build_site(sources, args.out)
         times.append(time.perf_counter() - t0)
 
@@ -81,7 +79,7 @@ def main() -> int:
     print(f"{figures['runs']} runs, {figures['episode_pages']} episode pages, "
           f"{figures['problems']} problem pages, {figures['comparisons']} comparisons, "
           f"{figures['pages']} pages, {figures['site_mb']} MB")
-    print(f"first collect (replays where needed, not counted): "
+    print(f"first collect (verifies what the cache lacks, not counted): "
           f"{figures['collect_and_first_replay_s']} s")
     print(f"build (best of {len(times)}): {figures['build_s']} s  "
           f"[target <= {TARGET_BUILD_S:.0f} s: {verdict(min(times) <= TARGET_BUILD_S)}]")
