@@ -9,6 +9,8 @@ The outcome an example states is checked:
   `exit N` (the exit code; 0 when not said), separated by `;` from a description. A line
   ending in `&` starts a server in the background; its `--port` is swapped for a free one
   everywhere in that command's examples, and it is stopped after them.
+* A command naming `../shared` (the reference data beside the checkout) runs with that folder
+  when it is there and is skipped when it is not.
 * README: each ```console block is a transcript. `$ ` lines are commands (`\\` continues a
   line); the lines after a command are output it must print (each line somewhere in its
   output; `...` matches anything); an output line starting `error:` means a non-zero exit. A
@@ -30,6 +32,7 @@ from pathlib import Path
 
 import click
 import pytest
+from shared_data import SHARED
 
 from benchmark.cli import cli
 
@@ -90,6 +93,10 @@ def run_examples(examples: list[Example], cwd: Path) -> None:
             command = ex.command
             for old, new in ports.items():
                 command = re.sub(rf"\b{old}\b", new, command)
+            if "../shared" in command:  # the reference data beside the checkout, when it is
+                if not SHARED.is_dir():
+                    continue
+                command = command.replace("../shared", str(SHARED))
             if ex.background:
                 proc = subprocess.Popen(["bash", "-c", command.rstrip("& ")], cwd=cwd, env=_env(),
                                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,

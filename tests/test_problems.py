@@ -6,6 +6,7 @@ then properties of random problems.
 
 from __future__ import annotations
 
+import json
 import re
 from decimal import Decimal
 from fractions import Fraction
@@ -25,11 +26,12 @@ from shapes import (
     box,
     problem_dict,
 )
+from shared_data import REFERENCE, skip_reason
 from strategies import problems
 
 from benchmark.errors import ProblemFileError, UnknownProblemError
 from benchmark.geometry.numbers import NumberError, format_decimal, loads_exact, to_fraction
-from benchmark.geometry.polygon import signed_area2
+from benchmark.geometry.polygon import contains_point, signed_area2
 from benchmark.problems.io import (
     dump_problem,
     dumps_canonical,
@@ -205,7 +207,48 @@ def test_ids_are_unique_across_suites():
 
 def test_paper_random_problems_carry_their_paper_key():
     keys = [get_problem(pid).source["paper_key"] for pid in suite_ids("paper-random")]
-    assert len(keys) == len(set(keys)) == 63
+    # 63 from the framework's problem files and 36 recovered from the runs' prompts: 99 of the
+    # paper's 100 (5_Obstacles/random_env_15 is lost).
+    assert len(keys) == len(set(keys)) == 99
+    assert "5_Obstacles/random_env_15" not in keys
+    recovered = [get_problem(pid) for pid in suite_ids("paper-random")
+                 if "recovered" in get_problem(pid).source]
+    assert len(recovered) == 36
+    [probable] = [p for p in recovered if "probable" in p.source]
+    assert probable.id == "paper-k3-00" and probable.name.endswith("(probable)")
+
+
+def _same_polygon(ours, theirs) -> bool:  # type: ignore[no-untyped-def]
+    """The same vertex cycle, whatever the rotation or direction it was written in."""
+    ring = [tuple(v) for v in ours]
+    target = [(Fraction(str(x)), Fraction(str(y))) for x, y in theirs]
+    n = len(ring)
+    if n != len(target):
+        return False
+    rotations = [ring[i:] + ring[:i] for i in range(n)]
+    return any(r in (target, target[::-1]) for r in rotations)
+
+
+@pytest.mark.skipif(not (REFERENCE / "paper_random_recovered.json").is_file(),
+                    reason=skip_reason(REFERENCE / "paper_random_recovered.json"))
+def test_paper_random_is_every_instance_the_reference_gives():
+    known = json.loads((REFERENCE / "paper_random.json").read_text())
+    recovered = json.loads((REFERENCE / "paper_random_recovered.json").read_text())
+    reference = {k: v for d in (known, recovered) for k, v in d.items() if k != "_meta"}
+    assert len(reference) == 99
+    by_key = {get_problem(pid).source["paper_key"]: get_problem(pid)
+              for pid in suite_ids("paper-random")}
+    assert set(by_key) == set(reference)
+    for key, entry in reference.items():
+        problem = by_key[key]
+        assert _same_polygon(problem.init.vertices, entry["init"]), key
+        assert _same_polygon(problem.goal.vertices, entry["goal"]), key
+        assert len(problem.obstacles) == len(entry["obstacles"]) == int(key[0]), key
+        for mine, theirs in zip(problem.obstacles, entry["obstacles"], strict=True):
+            assert _same_polygon(mine.vertices, theirs), key
+        # Every one validates: convex obstacles, start and goal inside the workspace.
+        for region in (problem.init, problem.goal):
+            assert all(contains_point(problem.workspace, v) for v in region.vertices), key
 
 
 @pytest.mark.parametrize(("wrong", "closest"), [

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's main job on a fresh machine: install hintbench with the pinned constraints, then,
 # fully offline, verify and replay every shipped recorded run (cassettes/) and print their
-# paper-style tables; also check a path with both engines and solve one problem.
+# paper-style tables, print the paper's own re-checked runs (transcribed/), and build the site;
+# also check a path with both engines and solve one problem.
 # Works in an active virtual environment, or creates .venv/ beside this checkout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,6 +24,9 @@ hintbench solve maze
 echo
 echo "== verify and replay every shipped run offline (no key, no network)"
 hintbench verify cassettes --jobs 2 --tables
+echo
+echo "== the paper's own stored runs, re-checked exactly (transcribed, not replays)"
+hintbench results transcribed/paper-gemini-1.5-pro-collision transcribed/paper-claude-3.5-sonnet-label-text
 echo
 echo "== build the static leaderboard site from the shipped runs"
 hintbench site build --out _site

@@ -52,6 +52,7 @@ def _register() -> None:
     cli.add_command(serve_cmd.serve_baseline)
     cli.add_command(finetune_cmd.finetune_data)
     cli.add_command(paper_cmd.paper_tables)
+    cli.add_command(paper_cmd.import_paper_runs)
     cli.add_command(site_cmd.site)
 
 

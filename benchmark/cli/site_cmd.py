@@ -40,14 +40,14 @@ def build(runs: tuple[Path, ...], out: Path, jobs: int, quiet: bool, allow_faile
     """
     from benchmark.errors import BadInputError, CheckFailedError
     from benchmark.site.build import build_site
-    from benchmark.site.collect import DEFAULT_RUNS, collect_runs
+    from benchmark.site.collect import DEFAULT_RUNS, DEFAULT_TRANSCRIBED, collect_runs
     from benchmark.text import clip
 
     def log(message: str) -> None:
         if not quiet:
             click.echo(message, err=True)
 
-    if not runs and not DEFAULT_RUNS.is_dir():
+    if not runs and not DEFAULT_RUNS.is_dir() and not DEFAULT_TRANSCRIBED.is_dir():
         raise BadInputError("there is no cassettes/ folder here, so there is nothing to build "
                             "from: run this in a hintbench checkout, or name the runs with "
                             "--runs DIR")

@@ -184,8 +184,8 @@ def build_board(runs: Sequence[SiteRun]) -> list[SuiteSection]:
         members: dict[Track, list[SiteRun]] = {}
         reference_runs: list[SiteRun] = []
         for run in runs:
-            if suite not in run.suite_names:
-                continue
+            if suite not in run.suite_names or run.source.kind == "transcribed":
+                continue  # transcripts sit with the paper's numbers, not in the tracks
             if run.is_reference:
                 reference_runs.append(run)
             else:

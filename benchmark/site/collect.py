@@ -16,6 +16,8 @@ Statuses are earned here, never read from a run's own files:
 * `failed`: verification failed; the reason is kept and shown, the run is never ranked, and
   `site build` exits non-zero unless `--allow-failed`.
 * `local`: a run directory; nothing recorded, so nothing to verify: listed, never ranked.
+* `transcribed`: the paper's own stored runs (`hintbench import-paper-runs`), re-checked now
+  from their stored paths; shown beside the paper's reported numbers, never ranked.
 
 A file inside a run, `verification.json` included, is a receipt at most. Runs that are not
 `complete` are skipped with a warning. A run directory that is a replay of a recorded run also
@@ -35,16 +37,17 @@ from benchmark.errors import BadInputError, HintbenchError
 __all__ = ["RunSource", "find_run_paths", "collect_runs"]
 
 DEFAULT_RUNS = Path("cassettes")
+DEFAULT_TRANSCRIBED = Path("transcribed")  # the paper's own runs, imported (import-paper-runs)
 
 Log = Callable[[str], None]
 
 
 @dataclass(frozen=True)
 class RunSource:
-    kind: str  # "recorded" | "local"
+    kind: str  # "recorded" | "local" | "transcribed"
     path: Path  # the recorded folder or the run directory, as given
     doc: dict[str, Any]  # its run.json
-    status: str  # "verified" | "failed" | "local"
+    status: str  # "verified" | "failed" | "local" | "transcribed"
     run_dir: Path | None  # run.json + episodes/ (the verified replay, for a recorded run)
     run_hash: str | None = None  # recorded runs: the hash of their files now
     failure: str | None = None  # why verification failed
@@ -53,7 +56,8 @@ class RunSource:
     def shown_path(self) -> str:
         """The run's place as a reader's checkout has it (never this machine's own path):
         `cassettes/<run-id>` for a recorded run, `runs/<name>` for a run directory."""
-        return f"cassettes/{self.path.name}" if self.kind == "recorded" else f"runs/{self.path.name}"
+        folder = {"recorded": "cassettes", "transcribed": "transcribed"}.get(self.kind, "runs")
+        return f"{folder}/{self.path.name}"
 
 
 def _read(path: Path) -> dict[str, Any]:
@@ -74,12 +78,12 @@ def _is_recorded(path: Path, doc: dict[str, Any]) -> bool:
 
 
 def find_run_paths(paths: Sequence[Path] | None) -> list[Path]:
-    """Every run folder named by `paths` (default: every run under cassettes/), in order."""
+    """Every run folder named by `paths` (default: every run under cassettes/ and under
+    transcribed/), in order."""
     if not paths:
-        if not DEFAULT_RUNS.is_dir():
-            return []
-        return sorted(d for d in DEFAULT_RUNS.iterdir()
-                      if not d.is_symlink() and (d / "run.json").is_file())
+        return [d for folder in (DEFAULT_RUNS, DEFAULT_TRANSCRIBED) if folder.is_dir()
+                for d in sorted(folder.iterdir())
+                if not d.is_symlink() and (d / "run.json").is_file()]
     found: list[Path] = []
     for p in paths:
         if (p / "run.json").is_file():
@@ -118,6 +122,27 @@ def earn_status(path: Path, doc: dict[str, Any], *, jobs: int = 1,
     return "verified", entry.replay_dir, None
 
 
+def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
+    """Re-check a transcribed run (`benchmark.paper.transcripts.recheck`) from its stored
+    paths against the shipped problems: None when it holds, else the first difference."""
+    from benchmark.paper.transcripts import recheck
+    from benchmark.problems.suites import load_suite
+
+    transcripts = {}
+    for e in doc.get("episodes") or []:
+        pid, trial = e.get("problem"), e.get("trial")
+        p = path / "episodes" / str(pid) / f"trial-{trial}.json"
+        if p.is_file() and not p.is_symlink():
+            try:
+                transcripts[(pid, trial)] = json.loads(p.read_text(encoding="utf-8"))
+            except ValueError:
+                return f"{p.name} of {pid} is not JSON"
+    try:
+        return recheck(doc, transcripts, {p.id: p for p in load_suite("paper-random")})
+    except (KeyError, TypeError, ValueError, HintbenchError) as exc:
+        return f"the run is malformed ({type(exc).__name__}: {exc})"
+
+
 def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lambda _m: None
                  ) -> list[RunSource]:
     """Classify, verify (when the cache has no pass) and return the runs, in the order found."""
@@ -129,7 +154,13 @@ def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lamb
         if doc.get("status") != "complete" or not doc.get("results"):
             log(f"skipping {path}: the run is not complete")
             continue
-        if _is_recorded(path, doc):
+        if "transcribed" in doc:
+            failure = recheck_transcribed(path, doc)
+            if failure:
+                log(f"warning: {path} failed its re-check, so it is shown as failed: {failure}")
+            sources.append(RunSource("transcribed", path, doc,
+                                     "failed" if failure else "transcribed", path, None, failure))
+        elif _is_recorded(path, doc):
             status, run_dir, failure = earn_status(path, doc, jobs=jobs, log=log)
             if failure:
                 log(f"warning: {path} failed verification, so it is shown as failed and never "

@@ -148,7 +148,12 @@ def episode_context(problem: Problem | None, transcript: dict[str, Any],
                       "completion tokens") if usage else None,
             "latency": coord(Fraction(str(t["latency_s"])), 2) + " s"
             if t.get("latency_s") is not None else None,
+            # A transcribed run (the paper's own): what its framework said of this proposal,
+            # and the exact verdict under its semantics (the workspace not checked).
+            "framework_verdict": t.get("framework_verdict"),
+            "framework_semantics_lines": describe_verdict(t["verdict_framework_semantics"], None)
+            if t.get("verdict_framework_semantics") else None,
         })
         previous_feedback = t.get("feedback")
-    return {"overview": overview, "turns": turns,
-            "n_drawn": sum(1 for p in proposals if p)}
+    return {"overview": overview, "turns": turns, "transcribed": transcript.get("kind") ==
+            "transcribed", "n_drawn": sum(1 for p in proposals if p)}

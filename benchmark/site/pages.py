@@ -185,6 +185,42 @@ def reported_rows(paper: PaperTables) -> list[dict[str, Any]]:
 # --- index -----------------------------------------------------------------------------------
 
 
+def transcribed_rows(runs: Sequence[SiteRun], paper: PaperTables) -> list[dict[str, Any]]:
+    """The paper's own stored runs: per obstacle count, S% as the framework recorded it, S%
+    re-checked exactly under its semantics and with the workspace checked, and the printed S%
+    of the table column the run is compared with."""
+    out = []
+    for run in runs:
+        info = run.source.doc.get("transcribed") if run.source.kind == "transcribed" else None
+        if not info:
+            continue
+        compared = info.get("compared_with") or {}
+        table = next((t for t in paper.tables if t.number == compared.get("table")), None)
+        rows = []
+        for r in info.get("per_obstacle") or []:
+            key = f"{r['n_obstacles']} Obs"
+            cell = table.cell(key, compared.get("column", "")) if table else None
+            rows.append({
+                "label": key, "episodes": r["episodes"], "recheckable": r["recheckable"],
+                "recorded": percent(r["framework_successes"], r["episodes"], 0),
+                "framework": percent(r["framework_semantics_successes"], r["recheckable"], 0),
+                "exact": percent(r["exact_successes"], r["recheckable"], 0),
+                "printed": "-" if cell is None or cell.s_pct is None else str(cell.s_pct),
+                "matches": cell is not None and cell.s_pct is not None and r["episodes"] > 0
+                and Fraction(100 * r["framework_successes"], r["episodes"]) == cell.s_pct,
+            })
+        out.append({"id": run.id, "href": f"runs/{run.id}/index.html", "label": info["label"],
+                    "preset": run.preset, "status": run.status,
+                    "status_text": STATUS_TEXT.get(run.status, run.status),
+                    "compared": compared.get("label", ""), "rows": rows,
+                    "all_match": all(r["matches"] for r in rows),
+                    "disagreements": len(info.get("disagreements") or []),
+                    "proposals": info.get("proposals_rechecked", 0),
+                    "recheckable": info.get("episodes_recheckable", 0),
+                    "episodes": len(run.episodes), "failure": run.source.failure})
+    return out
+
+
 def index_context(sections: Sequence[SuiteSection], runs: Sequence[SiteRun],
                   paper: PaperTables) -> dict[str, Any]:
     reported = reported_rows(paper)
@@ -199,7 +235,7 @@ def index_context(sections: Sequence[SuiteSection], runs: Sequence[SiteRun],
                    if any(r["status"] == s for r in all_rows + reported)],
     }
     return {"suites": suites, "reported": reported, "options": options,
-            "runs": len(runs), "alpha": "0.05"}
+            "transcribed": transcribed_rows(runs, paper), "runs": len(runs), "alpha": "0.05"}
 
 
 # --- paper view ------------------------------------------------------------------------------
@@ -260,11 +296,12 @@ def paper_context(runs: Sequence[SiteRun], paper: PaperTables) -> dict[str, Any]
     sections = []
     for table in paper.tables:
         fine_tuned = any(c.fine_tuned for c in table.columns)
-        matching = [r for r in runs if r.preset == table.preset
+        matching = [r for r in runs if r.preset == table.preset and r.source.kind != "transcribed"
                     and bool(r.fine_tuned_on) == fine_tuned]
         sections.append(paper_section(table, matching, caveat_ids))
     return {"sections": sections, "source": paper.source, "pl_unit": paper.pl_unit,
             "pl_mark": caveat_ids.get("pl-waypoints", ""),
+            "transcribed": transcribed_rows(runs, paper),
             "caveats": [{"n": caveat_ids[k], "id": k, "text": paper.caveats[k]}
                         for k in sorted(paper.caveats)]}
 
@@ -402,7 +439,25 @@ def run_context(run: SiteRun, paper: PaperTables, sections: Sequence[SuiteSectio
             "served_by": run.served_by,
             "retry_policy": flat(run.recording.get("retry_policy") or {}),
         } if run.recording else None,
+        "transcribed": _transcribed_context(run),
     }
+
+
+def _transcribed_context(run: SiteRun) -> dict[str, Any] | None:
+    info = run.source.doc.get("transcribed") if run.source.kind == "transcribed" else None
+    if not info:
+        return None
+    return {"label": info.get("label"), "not": list(info.get("what_it_is_not") or []),
+            "semantics": info.get("framework_semantics"), "source": info.get("source"),
+            "model_label": info.get("model_label"), "model_sent": info.get("model_sent"),
+            "strategy": info.get("strategy"),
+            "disagreements": [{**d, "href": episode_href(run.id, d["problem"], 0)
+                               if is_page_safe({"problem": d["problem"], "trial": 0}) else None}
+                              for d in info.get("disagreements") or []],
+            "not_recheckable": [{"problem": e["problem"],
+                                 "why": e.get("not_recheckable_because", ""),
+                                 "framework": (e.get("framework") or {}).get("outcome_line", "")}
+                                for e in run.episodes if e.get("recheckable") is False]}
 
 
 # --- problem page ----------------------------------------------------------------------------

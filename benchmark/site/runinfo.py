@@ -55,6 +55,8 @@ class SiteRun:
 
         if self.provider == "baseline":
             return "baseline (in-process)"
+        if self.source.kind == "transcribed":
+            return "the paper's framework (its own stored run)"
         if self.recording and self.recording.get("served_by"):
             return str(self.recording["served_by"])
         url = str((self.recording or {}).get("base_url") or self.config.get("base_url") or "")
@@ -294,6 +296,9 @@ def _run_flags(config: dict[str, Any]) -> list[str]:
 
 def reproduce_command(run: SiteRun) -> tuple[str, bool]:
     """(the command that reproduces the run, whether it runs offline)."""
+    if run.source.kind == "transcribed":
+        return ("hintbench import-paper-runs --runs ../shared/reference/paper_runs_full.jsonl "
+                "--out transcribed"), True
     if run.source.kind == "recorded":
         return f"hintbench replay {shlex.quote(run.source.shown_path)}", True
     flags = " ".join(_run_flags(run.config))
