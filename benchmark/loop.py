@@ -23,7 +23,8 @@ from benchmark.geometry.numbers import format_decimal
 from benchmark.geometry.polygon import Point
 from benchmark.hints.bundle import build_hints, hints_to_json
 from benchmark.problems.model import Problem
-from benchmark.prompts.parser import ParseError, parse_response
+from benchmark.prompts.answer_formats import parse_answer
+from benchmark.prompts.parser import ParseError
 from benchmark.prompts.render import render_feedback, render_initial
 from benchmark.providers.base import (
     ImagePart,
@@ -34,6 +35,9 @@ from benchmark.providers.base import (
     ProviderError,
 )
 from benchmark.runs.config import RunConfig
+
+CUT_OFF_REASON = ("the answer reached the token limit before it was complete; give the JSON "
+                  "object alone, without anything before it")
 
 
 @dataclass(frozen=True)
@@ -106,7 +110,9 @@ def run_episode(problem: Problem, config: RunConfig, model: Model, trial: int) -
     with_image = "image" in config.hints and model.accepts_images
     seed = config.episode_seed(problem.id, trial)
 
-    text = render_initial(problem, workspace=workspace, image=with_image)
+    answer_format = config.answer_format
+    text = render_initial(problem, workspace=workspace, image=with_image,
+                          answer_format=answer_format)
     user = Message("user", text, (_image(problem, None),) if with_image else ())
     history: list[Message] = []
     turns: list[dict[str, Any]] = []
@@ -120,7 +126,8 @@ def run_episode(problem: Problem, config: RunConfig, model: Model, trial: int) -
 
     for k in range(1, cap + 1):
         messages = (*history, user) if config.protocol == "chat" else (user,)
-        request = ModelRequest(messages, config.temperature, config.max_tokens, seed, trial)
+        request = ModelRequest(messages, config.temperature, config.max_tokens, seed, trial,
+                               answer_format, config.structured_dialect)
         turn: dict[str, Any] = {
             "proposal": k,
             "prompt": _message_json(user),
@@ -142,7 +149,11 @@ def run_episode(problem: Problem, config: RunConfig, model: Model, trial: int) -
                     model_reported=reply.model_reported)
         path: tuple[Point, ...] | None
         try:
-            path = parse_response(reply.text)
+            if answer_format == "json" and reply.extra.get("cut_off"):
+                # The provider says it stopped at max_tokens: a structured answer is then
+                # incomplete even where what arrived still parses (a tool call's partial input).
+                raise ParseError(CUT_OFF_REASON)
+            path = parse_answer(reply.text, answer_format)
             parse_error = None
         except ParseError as exc:
             path, parse_error = None, exc.reason
@@ -171,9 +182,11 @@ def run_episode(problem: Problem, config: RunConfig, model: Model, trial: int) -
         turn["feedback"] = hints_to_json(hints)
         turns.append(turn)
         feedback = render_feedback(problem, hints, workspace=workspace, image=with_image,
-                                   self_contained=config.protocol == "paper")
+                                   self_contained=config.protocol == "paper",
+                                   answer_format=answer_format)
         images = (_image(problem, path),) if with_image else ()
-        history.extend([user, Message("assistant", reply.text)])
+        history.extend([user, Message("assistant", reply.text,
+                                      call_id=reply.extra.get("call_id"))])
         user = Message("user", feedback, images)
 
     n_proposals = len(turns) if outcome != "error" else len(turns) - 1

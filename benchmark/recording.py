@@ -359,7 +359,7 @@ def record_run(config: RunConfig, *, run_id: str, base_url: str | None, cassette
     problems = _run_problems(config, folder, files)
     suites = tuple(s for s in dict.fromkeys([*config.suites, *(p.suite for p in problems)])
                    if s in SUITES)
-    manifest = old_manifest or build_manifest(problems, suites)
+    manifest = old_manifest or build_manifest(problems, suites, config.answer_format)
     out_dir.write_run(run_document(config, manifest, [], None, "incomplete"))
     jobs_list = [Job(p.id, t) for p in problems for t in range(config.trials_for(p.suite))]
     by_id = {p.id: p for p in problems}
@@ -444,16 +444,28 @@ _VERSION_TEXT = re.compile(r"^[0-9][0-9A-Za-z.+!_-]{0,63}$")
 def check_versions(doc: dict[str, Any], where: Path) -> None:
     """Refuse (exit 1) to replay where the installed versions could change a request.
 
-    Compared: `benchmark_version`, the template hash, and the packages of
+    Compared: `benchmark_version`, the template hash of the run's answer format (and a json
+    run's answer-schema hash), and the packages of
     `manifest.request_affecting` for the run's provider (its SDK plus the shared ones). A
     package that is not installed is reported as missing, with the extra that brings it.
     """
+    from benchmark.prompts.answer_formats import ANSWER_FORMATS
+    from benchmark.prompts.json_answer import schema_sha256
     from benchmark.prompts.render import template_hash
     from benchmark.providers.registry import HTTP_PROVIDERS, split_name
     from benchmark.runs.manifest import package_versions, request_affecting
 
     m = doc["manifest"]
-    if m.get("benchmark_version") != BENCHMARK_VERSION or m.get("template_hash") != template_hash():
+    answer_format = doc["config"].get("answer_format", "text")
+    if answer_format not in ANSWER_FORMATS:
+        raise ReplayMismatch(f"{safe_text(where.name)}: config.answer_format "
+                             f"{clip(answer_format)} is not one of {', '.join(ANSWER_FORMATS)}")
+    if answer_format == "json" and m.get("answer_schema_sha256") != schema_sha256():
+        raise ReplayMismatch(f"{safe_text(where.name)}: recorded with another JSON answer schema "
+                             f"(sha256 {clip(m.get('answer_schema_sha256'))}); install the "
+                             "hintbench that recorded it, or re-record the run")
+    if m.get("benchmark_version") != BENCHMARK_VERSION \
+            or m.get("template_hash") != template_hash(answer_format):
         raise ReplayMismatch(
             f"{safe_text(where.name)}: recorded with benchmark_version {clip(m.get('benchmark_version'))} "
             f"(hintbench {clip(m.get('hintbench_version'))}, commit {clip(m.get('git_commit'))}); "

@@ -102,11 +102,23 @@ def test_parse_error_feedback_repeats_the_format():
     assert "## Your problem" not in text  # chat protocol: the problem is in the history
 
 
-def test_template_edits_bump_the_benchmark_version():
+@pytest.mark.parametrize("answer_format", ["text", "json"])
+def test_template_edits_bump_the_benchmark_version(answer_format):
     from benchmark import BENCHMARK_VERSION
     from benchmark.prompts.render import RELEASED_TEMPLATE_HASHES
 
-    assert RELEASED_TEMPLATE_HASHES.get(BENCHMARK_VERSION) == template_hash(), (
-        "the prompt templates changed: bump BENCHMARK_VERSION in benchmark/__init__.py, add the "
-        "new hash to RELEASED_TEMPLATE_HASHES and re-record every shipped run in the same change"
+    released = RELEASED_TEMPLATE_HASHES.get(BENCHMARK_VERSION, {})
+    assert released.get(answer_format) == template_hash(answer_format), (
+        f"the {answer_format} prompt templates changed: bump BENCHMARK_VERSION in "
+        "benchmark/__init__.py, add the new hashes to RELEASED_TEMPLATE_HASHES and re-record "
+        "every shipped run in the same change"
     )
+
+
+def test_the_text_template_set_is_the_one_released_first():
+    """Adding the json format left the text set byte-identical: no text run re-recorded."""
+    from benchmark.prompts.render import RELEASED_TEMPLATE_HASHES
+
+    assert template_hash("text") == RELEASED_TEMPLATE_HASHES["1"]["text"] == (
+        "5d256d16aedbbcbdac738c9af9420b4ed77da2576748433c008f0956fb88c6c3")
+    assert template_hash("json") != template_hash("text")

@@ -26,7 +26,7 @@ json_option = click.option("--json", "as_json", is_flag=True, help="Print JSON."
 def run_options(func):  # type: ignore[no-untyped-def]
     """The run-configuration flags shared by `run` and (later) `record`."""
     from benchmark.problems.model import SUITES
-    from benchmark.runs.config import PROTOCOLS
+    from benchmark.runs.config import ANSWER_FORMATS, PROTOCOLS, STRUCTURED_DIALECTS
 
     options = [
         click.option("--model", default="baseline:greedy", show_default=True,
@@ -47,6 +47,16 @@ def run_options(func):  # type: ignore[no-untyped-def]
         click.option("--protocol", type=click.Choice(PROTOCOLS), default="paper",
                      show_default=True,
                      help="paper: every prompt self-contained; chat: a multi-turn conversation."),
+        click.option("--answer-format", type=click.Choice(ANSWER_FORMATS), default="text",
+                     show_default=True,
+                     help="text: a new_path = [...] line after free reasoning (the paper's); "
+                     "json: one JSON object, asked for through the provider's structured-output "
+                     "mode."),
+        click.option("--structured-dialect", type=click.Choice(STRUCTURED_DIALECTS),
+                     default=None,
+                     help="With --answer-format json and openai:MODEL, the response_format "
+                     "form the server takes: openai (json_schema, the default) or llama-cpp "
+                     "(json_object + schema)."),
         engine_option,
         no_workspace_option,
         click.option("--temperature", type=float, default=None,
@@ -70,7 +80,8 @@ def run_options(func):  # type: ignore[no-untyped-def]
 
 def config_from_options(model, suites, problems, trials, max_feedback, hints,  # type: ignore[no-untyped-def]
                         free_space_slices, protocol, engine, no_workspace, temperature,
-                        max_tokens, seed, base_url=None, api_key_env=None, **extra):
+                        max_tokens, seed, base_url=None, api_key_env=None,
+                        answer_format="text", structured_dialect=None, **extra):
     """Build the typed RunConfig from the shared flags (`--api-key-env` is not part of it: it
     says where the key comes from, which changes nothing that is recorded)."""
     from benchmark.runs.config import RunConfig, parse_hints
@@ -80,4 +91,5 @@ def config_from_options(model, suites, problems, trials, max_feedback, hints,  #
                      max_feedback=max_feedback, hints=kinds, preset=preset,
                      free_space_slices=free_space_slices, protocol=protocol, engine=engine,
                      workspace_check=not no_workspace, temperature=temperature,
-                     max_tokens=max_tokens, seed=seed, base_url=base_url, **extra)
+                     max_tokens=max_tokens, seed=seed, base_url=base_url,
+                     answer_format=answer_format, structured_dialect=structured_dialect, **extra)

@@ -61,7 +61,7 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
     """
     from benchmark.recording import estimate, record_run
     from benchmark.runs.rundir import all_errors, first_error
-    from benchmark.runs.table import format_results_text
+    from benchmark.runs.table import format_results_text, run_label
 
     config = config_from_options(**options)
     if fine_tuned_on:
@@ -98,7 +98,7 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
                    f"recorded in {folder}; continue with the same command and --resume")
         return
     if not quiet:
-        click.echo(format_results_text([(f"{config.model} / {config.preset}", doc["results"])]))
+        click.echo(format_results_text([(run_label(config.to_json()), doc["results"])]))
     click.echo(f"recorded {folder} (transcripts in {out_dir})")
 
 
@@ -153,7 +153,7 @@ def replay(paths, out, jobs, quiet):  # type: ignore[no-untyped-def]
       hintbench replay cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes)
     """
     from benchmark.recording import replay_run
-    from benchmark.runs.table import format_results_text
+    from benchmark.runs.table import format_results_text, run_label
 
     folders = _run_folders(paths)
     if out and len(folders) > 1:
@@ -166,7 +166,7 @@ def replay(paths, out, jobs, quiet):  # type: ignore[no-untyped-def]
         doc = replay_run(folder, out=target, jobs=jobs,
                          progress=None if quiet else _progress(f"replayed {folder.name}"))
         cfg = doc["config"]
-        tables.append((f"{folder.name}: {cfg['model']} / {cfg['preset']}", doc["results"]))
+        tables.append((f"{folder.name}: {run_label(cfg)}", doc["results"]))
         click.echo(f"replayed {safe_text(str(folder))}: identical results "
                    f"({len(doc['episodes'])} episodes) -> {safe_text(str(target))}")
     if not quiet:

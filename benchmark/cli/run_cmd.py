@@ -37,7 +37,7 @@ def run(out: str | None, resume: bool, force: bool, quiet: bool, **options) -> N
     from benchmark.loop import run_episode
     from benchmark.providers.registry import make_model
     from benchmark.runs.rundir import execute_run, first_error
-    from benchmark.runs.table import format_results_text
+    from benchmark.runs.table import format_results_text, run_label
 
     if resume and force:
         raise BadInputError("--resume and --force exclude each other")
@@ -63,7 +63,7 @@ def run(out: str | None, resume: bool, force: bool, quiet: bool, **options) -> N
                                "the model id, the key or --base-url, then run the same command "
                                "with --resume")
     if not quiet:
-        click.echo(format_results_text([(f"{config.model} / {config.preset}", doc["results"])]))
+        click.echo(format_results_text([(run_label(config.to_json()), doc["results"])]))
     click.echo(f"wrote {run_dir / 'run.json'}")
 
 
@@ -84,7 +84,7 @@ def results(run_dirs: tuple[str, ...], as_json: bool) -> None:
       hintbench results runs/baseline-greedy-collision-random runs/oracle-all   # -> Overall
     """
     from benchmark.runs.rundir import read_json
-    from benchmark.runs.table import format_results_text, results_json
+    from benchmark.runs.table import format_results_text, results_json, run_label
 
     runs = []
     for d in run_dirs:
@@ -95,7 +95,7 @@ def results(run_dirs: tuple[str, ...], as_json: bool) -> None:
         if doc.get("kind") != "hintbench-run" or not doc.get("results"):
             raise BadInputError(f"{path} holds no finished hintbench run")
         cfg = doc["config"]
-        runs.append((f"{cfg['model']} / {cfg['preset']}", doc["results"]))
+        runs.append((run_label(cfg), doc["results"]))
     if as_json:
         click.echo(json.dumps(results_json(runs), indent=2, sort_keys=True))
     else:

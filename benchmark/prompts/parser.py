@@ -53,6 +53,7 @@ __all__ = [
     "MAX_RESPONSE_CHARS",
     "MAX_WAYPOINTS",
     "ParseError",
+    "coordinate_value",
     "format_path",
     "parse_response",
 ]
@@ -150,7 +151,7 @@ def _split_number(token: str) -> tuple[str, str, str, str] | None:
     return sign, whole, frac, exponent
 
 
-def _convert(token: str, waypoint: int) -> Fraction:
+def coordinate_value(token: str, waypoint: int) -> Fraction:
     """The exact value of one coordinate token, or a ParseError saying why it is refused."""
     parts = _split_number(token)
     if parts is None:
@@ -271,7 +272,7 @@ def _parse_waypoint(tokens: _Tokens, opener: str, index: int) -> Point:
             )
         if not expect_number:
             raise ParseError(f"waypoint {index} is missing a comma between its numbers")
-        numbers.append(_convert(value, index))
+        numbers.append(coordinate_value(value, index))
         expect_number = False
     if len(numbers) != 2:
         raise ParseError(f"waypoint {index} is not a pair of two numbers: it has {len(numbers)}")

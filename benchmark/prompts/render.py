@@ -1,15 +1,21 @@
 """Rendering prompts from the jinja2 templates shipped in `benchmark/prompts/templates/`.
 
 Everything the model reads is in those templates; this module only supplies the data and the
-number formatting (coordinates exactly as in the problem file, never rounded). Changing any
-template changes `template_hash()`, which is recorded in every run; see the README for what a
-template change obliges (a new benchmark_version and re-recorded shipped runs).
+number formatting (coordinates exactly as in the problem file, never rounded).
+
+Each answer format has its own template set and its own hash, recorded in every run:
+* `text`: the `*.j2` files of `templates/`, exactly as they were released (their hash is
+  RELEASED_TEMPLATE_HASHES["1"]["text"], so no text run changes when a format is added);
+* `json`: the same files, with `templates/json/answer_format.j2` in place of the text one and
+  the three lines that show an answer's form rewritten by JSON_REWRITES. Reusing the text set
+  keeps the two formats' prompts identical in everything but the answer's form.
+See the README's version rule for what a template change obliges.
 """
 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from functools import lru_cache
 from pathlib import Path
@@ -23,6 +29,19 @@ from benchmark.problems.model import Problem
 from benchmark.prompts.example import EXAMPLE_PATH, EXAMPLE_PROBLEM
 
 TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
+JSON_TEMPLATE_DIR = TEMPLATE_DIR / "json"
+# The lines of the text set that show an answer's form, and what the json set says instead.
+# Each must occur exactly once in its file (checked when the source is loaded), so moving one
+# in a text template fails loudly instead of leaving a text-format line in a json prompt.
+JSON_REWRITES: dict[str, tuple[tuple[str, str], ...]] = {
+    "example.j2": (("new_path = {{ path(example_path) }}", "Answer: {{ json_path(example_path) }}"),),
+    "feedback.j2": (("new_path = {{ path(hints.previous_path) }}",
+                     "{{ json_path(hints.previous_path) }}"),),
+    "hints.j2": (("Write the path exactly as new_path = [(x1, y1), (x2, y2), ...] using plain "
+                  "numbers, on a line of its own at the end of your reply.",
+                  'Answer with the JSON object alone, exactly as {"path": [{"x": x1, "y": y1}, '
+                  '{"x": x2, "y": y2}, ...]}, with plain numbers.'),),
+}
 
 
 def format_number(x: Fraction) -> str:
@@ -47,10 +66,54 @@ def format_polygon(poly: Polygon) -> str:
     return _format_vertices(poly.vertices)
 
 
-@lru_cache(maxsize=1)
-def _env() -> jinja2.Environment:
+def template_names(answer_format: str = "text") -> list[str]:
+    """The template files of a format's set, in name order."""
+    names = {f.name for f in TEMPLATE_DIR.glob("*.j2")}
+    if answer_format == "json":
+        names |= {f.name for f in JSON_TEMPLATE_DIR.glob("*.j2")}
+    return sorted(names)
+
+
+def template_source(name: str, answer_format: str = "text") -> str:
+    """The source of one template as a format's set has it (see the module docstring)."""
+    if answer_format == "json":
+        own = JSON_TEMPLATE_DIR / name
+        if own.is_file():
+            return own.read_text(encoding="utf-8")
+    source = (TEMPLATE_DIR / name).read_text(encoding="utf-8")
+    if answer_format == "json":
+        for old, new in JSON_REWRITES.get(name, ()):
+            if source.count(old) != 1:
+                raise RuntimeError(f"templates/{name}: the json set rewrites {old!r}, which must "
+                                   "occur exactly once; update JSON_REWRITES with the template")
+            source = source.replace(old, new)
+    return source
+
+
+class _FormatLoader(jinja2.BaseLoader):
+    """Loads a format's templates through `template_source`."""
+
+    def __init__(self, answer_format: str) -> None:
+        self.answer_format = answer_format
+
+    def get_source(self, environment: jinja2.Environment, template: str
+                   ) -> tuple[str, str | None, Callable[[], bool]]:
+        try:
+            return template_source(template, self.answer_format), None, lambda: True
+        except FileNotFoundError:
+            raise jinja2.TemplateNotFound(template) from None
+
+
+def _format_json_path(points: Sequence[Point]) -> str:
+    from benchmark.prompts.json_answer import format_json_path
+
+    return format_json_path(points)
+
+
+@lru_cache(maxsize=2)
+def _env(answer_format: str = "text") -> jinja2.Environment:
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        loader=_FormatLoader(answer_format),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -59,17 +122,19 @@ def _env() -> jinja2.Environment:
     )
     env.globals.update(
         polygon=format_polygon, point=format_point, path=format_points, number=format_number,
-        example=EXAMPLE_PROBLEM, example_path=EXAMPLE_PATH,
+        example=EXAMPLE_PROBLEM, example_path=EXAMPLE_PATH, json_path=_format_json_path,
     )
     return env
 
 
-@lru_cache(maxsize=1)
-def template_hash() -> str:
-    """sha256 over every template file (name and bytes), in name order."""
+@lru_cache(maxsize=2)
+def template_hash(answer_format: str = "text") -> str:
+    """sha256 over a format's template set (each name and source, in name order). For `text`
+    this is the hash of the files' bytes, as it always was."""
     h = hashlib.sha256()
-    for f in sorted(TEMPLATE_DIR.glob("*.j2")):
-        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    for name in template_names(answer_format):
+        h.update(name.encode() + b"\0" + template_source(name, answer_format).encode("utf-8")
+                 + b"\0")
     return h.hexdigest()
 
 
@@ -85,22 +150,26 @@ def _finish(text: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def render_initial(problem: Problem, *, workspace: bool, image: bool) -> str:
+def render_initial(problem: Problem, *, workspace: bool, image: bool,
+                   answer_format: str = "text") -> str:
     """The initial prompt: task, worked example, the problem and the answer format."""
-    t = _env().get_template("initial.j2")
+    t = _env(answer_format).get_template("initial.j2")
     return _finish(t.render(problem=problem, workspace=workspace, image=image))
 
 
 def render_feedback(problem: Problem, hints: Hints, *, workspace: bool, image: bool,
-                    self_contained: bool) -> str:
+                    self_contained: bool, answer_format: str = "text") -> str:
     """A feedback prompt. `self_contained` (protocol `paper`) repeats the task and problem."""
-    t = _env().get_template("feedback.j2")
+    t = _env(answer_format).get_template("feedback.j2")
     return _finish(t.render(problem=problem, hints=hints, workspace=workspace, image=image,
                             self_contained=self_contained))
 
 
-# The template hash each benchmark_version was released with. A template edit must bump
-# BENCHMARK_VERSION (and re-record every shipped run) and add its hash here; a test enforces it.
+# The template hash of each answer format's set, per benchmark_version it was released with. An
+# edit to a released set must bump BENCHMARK_VERSION (and re-record every shipped run) and add
+# the new hashes here; a new format adds its own entry without touching the others. A test
+# enforces it.
 RELEASED_TEMPLATE_HASHES = {
-    "1": "5d256d16aedbbcbdac738c9af9420b4ed77da2576748433c008f0956fb88c6c3",
+    "1": {"text": "5d256d16aedbbcbdac738c9af9420b4ed77da2576748433c008f0956fb88c6c3",
+          "json": "327eca746b9c521cc7f42e0177bbb9a87fa15eb8bdad5a95776f23afbf2a9743"},
 }

@@ -35,6 +35,9 @@ class Message:
     role: str  # "user" or "assistant"
     text: str
     images: tuple[ImagePart, ...] = ()
+    # An assistant turn that answered through a tool call (Anthropic's forced tool use under
+    # --answer-format json): the call's id, which the next user turn must answer.
+    call_id: str | None = None
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,10 @@ class ModelRequest:
     seed: int | None = None
     # Not sent to providers: in-process baselines may use it (baseline:random without a seed).
     trial: int = 0
+    # "json": the provider adds its native structured-output parameters (see json_answer.py);
+    # `structured_dialect` picks the form an OpenAI-compatible server takes.
+    answer_format: str = "text"
+    structured_dialect: str | None = None
 
 
 @dataclass(frozen=True)

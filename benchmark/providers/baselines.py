@@ -9,6 +9,7 @@ the prompts carry the whole problem, and they exercise the loop with no provider
 - oracle: the oracle planner's solution of the parsed problem; solves everything at N = 1.
 - random: 2-6 random waypoints in the workspace box, seeded by the episode seed when given,
   otherwise by the prompt's sha256 and the trial number.
+Under the json answer format each answers with the JSON object alone (no explanation).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from benchmark.geometry.numbers import round_half_even
 from benchmark.geometry.polygon import Point, Polygon, contains_point
 from benchmark.hints.collision import strictly_inside
 from benchmark.problems.model import Problem
-from benchmark.prompts.parser import ParseError, format_path, parse_response
+from benchmark.prompts.answer_formats import format_answer, parse_answer
+from benchmark.prompts.parser import ParseError
 from benchmark.providers.base import ModelReply, ModelRequest
 from benchmark.providers.prompt_reader import read_feedback, read_problem, states_workspace
 
@@ -139,7 +141,9 @@ class BaselineModel:
             previous = self._previous_path(request)
             path = greedy_path(problem, prompt, previous)
             why = "Repairing the previous path where the feedback says it fails."
-        return ModelReply(text=f"{why}\n{format_path(path)}\n", model_reported=self.name)
+        if request.answer_format == "json":  # the JSON object alone, as a schema demands
+            return ModelReply(text=format_answer(path, "json"), model_reported=self.name)
+        return ModelReply(text=f"{why}\n{format_answer(path)}\n", model_reported=self.name)
 
     @staticmethod
     def _previous_path(request: ModelRequest) -> list[Point] | None:
@@ -149,7 +153,7 @@ class BaselineModel:
         for m in reversed(request.messages[:-1]):  # chat protocol: our own last answer
             if m.role == "assistant":
                 try:
-                    return list(parse_response(m.text))
+                    return list(parse_answer(m.text, request.answer_format))
                 except ParseError:
                     return None
         return None

@@ -11,6 +11,8 @@
   each PNG as `{"inlineData": {"data": <URL-safe base64>, "mime_type": "image/png"}}` (that
   mixed casing and alphabet are what the SDK writes); `generationConfig` carries `temperature`,
   `maxOutputTokens` and `seed` only when the run sets them (the SDK sends `{}` otherwise).
+  Under `--answer-format json` it also carries `responseMimeType: application/json` and
+  `responseJsonSchema` (the answer schema, as JSON Schema); the reply's text part is the JSON.
 * Only the SDK's *sync* client is used, whose transport is httpx2 (the one vcrpy patches); the
   async client and aiohttp never carry a request. The SDK's retries are off
   (`HttpOptions(retry_options=None)` gives its tenacity loop a single attempt), its automatic
@@ -73,6 +75,11 @@ def generation_config(request: ModelRequest) -> dict[str, Any]:
         config["maxOutputTokens"] = request.max_tokens
     if request.seed is not None:
         config["seed"] = request.seed
+    if request.answer_format == "json":
+        from benchmark.prompts.json_answer import ANSWER_SCHEMA
+
+        config["responseJsonSchema"] = ANSWER_SCHEMA
+        config["responseMimeType"] = "application/json"
     return config
 
 
@@ -105,6 +112,11 @@ def sdk_config(request: ModelRequest) -> Any:
         settings["max_output_tokens"] = request.max_tokens
     if request.seed is not None:
         settings["seed"] = request.seed
+    if request.answer_format == "json":
+        from benchmark.prompts.json_answer import ANSWER_SCHEMA
+
+        settings["response_mime_type"] = "application/json"
+        settings["response_json_schema"] = ANSWER_SCHEMA
     return types.GenerateContentConfig(
         **settings,
         should_return_http_response=True,
@@ -117,7 +129,8 @@ def parse_reply(text: str) -> ModelReply | None:
     """A reply from a 200 body, or None when it is unusable (no JSON, no candidate text)."""
     try:
         data = json.loads(text)
-        parts = data["candidates"][0]["content"]["parts"]
+        candidate = data["candidates"][0]
+        parts = candidate["content"]["parts"]
         texts = [p["text"] for p in parts
                  if isinstance(p, dict) and isinstance(p.get("text"), str) and not p.get("thought")]
     except (ValueError, KeyError, IndexError, TypeError):
@@ -125,7 +138,8 @@ def parse_reply(text: str) -> ModelReply | None:
     if not texts:
         return None
     return make_reply("".join(texts), data.get("usageMetadata"), "promptTokenCount",
-                      "candidatesTokenCount", data.get("modelVersion"), data.get("responseId"))
+                      "candidatesTokenCount", data.get("modelVersion"), data.get("responseId"),
+                      cut_off=candidate.get("finishReason") == "MAX_TOKENS")
 
 
 def retry_after(headers: Any, text: str) -> str | None:

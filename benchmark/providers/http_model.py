@@ -255,17 +255,23 @@ def token_count(value: Any) -> int | None:
 
 
 def make_reply(text: str, usage: Any, prompt_key: str, completion_key: str, model: Any,
-               response_id: Any) -> ModelReply:
+               response_id: Any, *, cut_off: bool = False, call_id: Any = None) -> ModelReply:
     """A ModelReply from a provider's parsed body. Every field a provider reports is checked,
-    since a recorded body may be anything: what is not the right type is left out."""
+    since a recorded body may be anything: what is not the right type is left out. `cut_off`:
+    the provider says it stopped at max_tokens; `call_id`: the id of the tool call that carried
+    a structured answer (both kept in `extra` only when set, so text replies are unchanged)."""
     tokens = None
     if isinstance(usage, dict) and prompt_key in usage:
         prompt = token_count(usage.get(prompt_key))
         completion = token_count(usage.get(completion_key) or 0)
         if prompt is not None and completion is not None:
             tokens = {"prompt": prompt, "completion": completion}
-    return ModelReply(text, tokens, None, model if isinstance(model, str) else None,
-                      {"response_id": response_id if isinstance(response_id, str) else None})
+    extra: dict[str, Any] = {"response_id": response_id if isinstance(response_id, str) else None}
+    if cut_off:
+        extra["cut_off"] = True
+    if isinstance(call_id, str) and call_id:
+        extra["call_id"] = call_id
+    return ModelReply(text, tokens, None, model if isinstance(model, str) else None, extra)
 
 
 def error_message(text: str) -> str:

@@ -3,8 +3,11 @@
 `--base-url` points it at Ollama, vLLM, llama.cpp, OpenRouter or hintbench's own
 `serve-baseline`. The key comes only from the environment: `OPENAI_API_KEY` for OpenAI's own
 API; a `--base-url` gets a dummy key unless `--api-key-env NAME` names the variable to send.
-Images go as `image_url` data parts. The SDK's own retries are off (`max_retries=0`): hintbench
-retries itself (see `retry.py`) and tells the recorder to forget retried attempts.
+Images go as `image_url` data parts. Under `--answer-format json` the body carries
+`response_format`: OpenAI's strict `json_schema`, or with `--structured-dialect llama-cpp`
+llama-cpp-python's `{"type": "json_object", "schema": ...}`; the reply's content is the JSON.
+The SDK's own retries are off (`max_retries=0`): hintbench retries itself (see `retry.py`)
+and tells the recorder to forget retried attempts.
 """
 
 from __future__ import annotations
@@ -52,7 +55,20 @@ def request_body(model: str, request: ModelRequest) -> dict[str, Any]:
         body["max_tokens"] = request.max_tokens
     if request.seed is not None:
         body["seed"] = request.seed
+    if request.answer_format == "json":
+        body["response_format"] = response_format(request.structured_dialect or "openai")
     return body
+
+
+def response_format(dialect: str) -> dict[str, Any]:
+    """`response_format` for a JSON answer: OpenAI's strict `json_schema` form, or the
+    `json_object` + `schema` form that llama-cpp-python's server turns into a grammar."""
+    from benchmark.prompts.json_answer import ANSWER_SCHEMA, SCHEMA_NAME
+
+    if dialect == "llama-cpp":
+        return {"type": "json_object", "schema": ANSWER_SCHEMA}
+    return {"type": "json_schema",
+            "json_schema": {"name": SCHEMA_NAME, "strict": True, "schema": ANSWER_SCHEMA}}
 
 
 class OpenAIModel(HttpChatModel):
@@ -94,9 +110,13 @@ def parse_reply(text: str) -> ModelReply | None:
     """The reply in a chat-completions body, or None when the body is unusable (retried)."""
     try:
         data = json.loads(text)
-        content = data["choices"][0]["message"]["content"]
+        choice = data["choices"][0]
+        message = choice["message"]
+        content = message["content"]
     except (ValueError, KeyError, IndexError, TypeError):
         return None
+    if content is None and isinstance(message.get("refusal"), str):
+        content = message["refusal"]  # a structured-output refusal: a format error, kept
     if isinstance(content, list):  # some compatible servers send content parts
         content = "".join(p.get("text") or "" for p in content
                           if isinstance(p, dict) and isinstance(p.get("text"), str))
@@ -105,7 +125,8 @@ def parse_reply(text: str) -> ModelReply | None:
     if not isinstance(content, str):
         return None
     return make_reply(content, data.get("usage"), "prompt_tokens", "completion_tokens",
-                      data.get("model"), data.get("id"))
+                      data.get("model"), data.get("id"),
+                      cut_off=choice.get("finish_reason") == "length")
 
 
 @functools.lru_cache(maxsize=16)

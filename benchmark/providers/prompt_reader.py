@@ -86,10 +86,16 @@ def read_feedback(prompt: str) -> FeedbackReading | None:
     if "## Feedback on your previous answer" not in prompt:
         return None
     r = FeedbackReading()
-    m = re.search(r"^new_path = (\[.*\])$", prompt[prompt.find("## Your previous answer"):], re.M) \
-        if "## Your previous answer" in prompt else None
+    previous = prompt[prompt.find("## Your previous answer"):prompt.find(
+        "## Feedback on your previous answer")] if "## Your previous answer" in prompt else ""
+    m = re.search(r"^new_path = (\[.*\])$", previous, re.M)
     if m:
         r.previous_path = _points(m.group(1))
+    m = re.search(r'^(\{"path": .*\})$', previous, re.M)  # the json answer format
+    if m:
+        from benchmark.prompts.json_answer import parse_json_answer
+
+        r.previous_path = list(parse_json_answer(m.group(1)))
     r.parse_error = "Your answer could not be read" in prompt
     if "Start: the first waypoint" in prompt:
         r.start_ok = "is NOT in the start set" not in prompt

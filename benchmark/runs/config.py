@@ -14,6 +14,7 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from benchmark.errors import BadInputError
+from benchmark.prompts.answer_formats import ANSWER_FORMATS
 from benchmark.text import clip
 
 HINT_KINDS = ("collision", "free_space", "prefix", "image")
@@ -24,6 +25,10 @@ PRESETS: dict[str, tuple[str, ...]] = {
     "all": ("collision", "free_space", "prefix", "image"),  # Table III
 }
 PROTOCOLS = ("paper", "chat")
+# How an OpenAI-compatible server is asked for a JSON answer: OpenAI's `response_format`
+# {"type": "json_schema", ...} or llama-cpp-python's {"type": "json_object", "schema": ...}.
+# Anthropic and Gemini have one native form each, so a dialect applies to `openai:` only.
+STRUCTURED_DIALECTS = ("openai", "llama-cpp")
 SUITE_DEFAULTS = {  # suite -> (trials, max_feedback), from the paper
     "handcrafted": (10, 20),
     "random": (1, 5),
@@ -131,6 +136,10 @@ class RunConfig:
     # `record --fine-tuned-on DIR`: {"dataset": name, "sha256": sha256 of DIR/dataset.json}.
     # Optional and left out of to_json() when unset, so older run.json files load unchanged.
     fine_tuned_on: dict[str, str] | None = None
+    # `--answer-format json` (and, for openai:, `--structured-dialect`); both left out of
+    # to_json() at their defaults, so text runs' run.json files are what they always were.
+    answer_format: str = "text"
+    structured_dialect: str | None = None
 
     def __post_init__(self) -> None:
         if self.protocol not in PROTOCOLS:
@@ -149,9 +158,27 @@ class RunConfig:
         if ":" not in self.model:
             raise BadInputError(f"--model {clip(self.model, quote=True)}: models are named "
                                 "PROVIDER:MODEL, e.g. baseline:greedy or openai:gpt-4o-2024-08-06")
+        self._check_answer_format()
         check_sampling(self.model, self.temperature, self.max_tokens, self.base_url)
         if self.base_url is not None:
             check_base_url(self.base_url)
+
+    def _check_answer_format(self) -> None:
+        if self.answer_format not in ANSWER_FORMATS:
+            raise BadInputError(f"--answer-format {clip(self.answer_format, quote=True)}: choose "
+                                f"{' or '.join(ANSWER_FORMATS)}")
+        dialect = self.structured_dialect
+        if dialect is None:
+            if self.answer_format == "json" and self.model.startswith("openai:"):
+                # Recorded explicitly, so the track names the request form the run used.
+                object.__setattr__(self, "structured_dialect", "openai")
+            return
+        if dialect not in STRUCTURED_DIALECTS:
+            raise BadInputError(f"--structured-dialect {clip(dialect, quote=True)}: choose "
+                                f"{' or '.join(STRUCTURED_DIALECTS)}")
+        if self.answer_format != "json" or not self.model.startswith("openai:"):
+            raise BadInputError("--structured-dialect applies only to --answer-format json with "
+                                "an openai:MODEL (an OpenAI-compatible server)")
 
     def trials_for(self, suite: str) -> int:
         return self.trials if self.trials is not None else SUITE_DEFAULTS.get(suite, OTHER_DEFAULTS)[0]
@@ -168,6 +195,10 @@ class RunConfig:
         d["hints"] = list(self.hints)
         if self.fine_tuned_on is None:
             del d["fine_tuned_on"]
+        if self.answer_format == "text":
+            del d["answer_format"]
+        if self.structured_dialect is None:
+            del d["structured_dialect"]
         return d
 
     @classmethod

@@ -77,9 +77,12 @@ def problems_hash(problems: list[Problem]) -> str:
     return h.hexdigest()
 
 
-def build_manifest(problems: list[Problem], suites: tuple[str, ...]) -> dict[str, Any]:
+def build_manifest(problems: list[Problem], suites: tuple[str, ...],
+                   answer_format: str = "text") -> dict[str, Any]:
+    """What produced a run. `template_hash` is the hash of the run's answer format's template
+    set; a json run also records the sha256 of the answer schema its requests carry."""
     commit, dirty = git_commit()
-    return {
+    manifest = {
         "hintbench_version": __version__,
         "benchmark_version": BENCHMARK_VERSION,
         "git_commit": commit,
@@ -89,6 +92,12 @@ def build_manifest(problems: list[Problem], suites: tuple[str, ...]) -> dict[str
         "packages": package_versions(),
         "suites": {s: suite_hash(s) for s in suites},
         "problems_hash": problems_hash(problems),
-        "template_hash": template_hash(),
+        "template_hash": template_hash(answer_format),
         "date": run_date(),
     }
+    if answer_format != "text":
+        from benchmark.prompts.json_answer import schema_sha256
+
+        manifest["answer_format"] = answer_format
+        manifest["answer_schema_sha256"] = schema_sha256()
+    return manifest

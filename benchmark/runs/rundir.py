@@ -145,7 +145,7 @@ def execute_run(
     suites = tuple(dict.fromkeys([*config.suites, *(p.suite for p in problems
                                                    if p.suite in ("handcrafted", "random",
                                                                   "paper-random"))]))
-    manifest = build_manifest(problems, suites)
+    manifest = build_manifest(problems, suites, config.answer_format)
     rd.write_run(run_document(config, manifest, [], None, "incomplete"))
     jobs = [(p, t) for p in problems for t in range(config.trials_for(p.suite))]
     summaries: dict[tuple[str, int], dict[str, Any]] = {}

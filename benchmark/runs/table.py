@@ -32,6 +32,7 @@ from benchmark.runs.metrics import COUNT_SUITES, HANDCRAFTED_ORDER, group_order
 __all__ = [
     "DISPLAY_NAMES",
     "display_name",
+    "run_label",
     "results_table",
     "format_results_text",
     "results_json",
@@ -53,6 +54,18 @@ _CAPTION = (
 
 Run = tuple[str, Mapping[str, Any]]
 _HEADS = ("S%", "n", "N", "PL")
+
+
+def run_label(config: Mapping[str, Any]) -> str:
+    """A run's column heading: `MODEL / PRESET`, then the answer format when it is not text
+    (`/ json`, `/ json (llama-cpp)`), since a json run answers a differently worded prompt."""
+    label = f"{config['model']} / {config['preset']}"
+    if config.get("answer_format", "text") != "text":
+        label += f" / {config['answer_format']}"
+        dialect = config.get("structured_dialect")
+        if dialect not in (None, "openai"):
+            label += f" ({dialect})"
+    return label
 
 
 def display_name(key: str) -> str:
