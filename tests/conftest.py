@@ -84,3 +84,21 @@ def built_site(site_sources, tmp_path_factory):  # type: ignore[no-untyped-def]
     out = tmp_path_factory.mktemp("site") / "_site"
     build_site(site_sources, out)
     return out
+
+
+@pytest.fixture(autouse=True)
+def _cold_caches_under_mutation():  # type: ignore[no-untyped-def]
+    """Under mutation testing every test starts with the checker's and hints' caches empty.
+
+    mutmut forks each mutant from a process whose caches the unmutated code already filled, so
+    without this a mutant in cached code (the compiled problems, the free-space hint, the
+    contact points) would never run and would "survive" every test.
+    """
+    if os.environ.get("MUTANT_UNDER_TEST"):
+        from benchmark.checker import exact
+        from benchmark.hints import collision, free_space
+
+        exact._CACHE.clear()
+        free_space._CACHE.clear()
+        collision._contact_point.cache_clear()
+    yield

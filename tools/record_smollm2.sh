@@ -7,13 +7,21 @@
 # never does this). One thread (and OMP_WAIT_POLICY=PASSIVE): with more it runs ~10x slower on a
 # busy machine. Expect 5-10 s per call.
 #
-#   tools/record_smollm2.sh [random|handcrafted|all]     (default: all)
+#   tools/record_smollm2.sh [random|handcrafted|all] [text|json]   (default: all text)
+#
+# `json` records with --answer-format json --structured-dialect llama-cpp: llama-cpp-python's
+# server takes {"type": "json_object", "schema": ...} (its request model refuses OpenAI's
+# json_schema form) and turns the schema into a grammar, so every reply is schema-shaped JSON
+# unless max_tokens cuts it off. Run ids get "-json" after the model name.
+#
+# PILOT=N stops each run after N HTTP calls (--max-calls), for timing the grammar first.
 #
 # Recordings go to $CASSETTES (default build/cassettes, not committed) with --resume, so the
 # script can be stopped and run again; move a finished run into cassettes/ to publish it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which_runs=${1:-all}
+answer_format=${2:-text}
 VENV=${SMOLLM2_VENV:-.venv-smollm2}
 PORT=${SMOLLM2_PORT:-8766}
 CASSETTES=${CASSETTES:-build/cassettes}
@@ -49,13 +57,19 @@ curl -fsS "http://127.0.0.1:$PORT/v1/models" > /dev/null || { echo "server did n
 
 common=(--model openai:smollm2-135m-instruct --base-url "http://127.0.0.1:$PORT/v1"
         --hints collision --temperature 0 --seed 0 --max-tokens 256 --cassettes "$CASSETTES"
-        --resume)
+        --served-by "llama-cpp-python 0.3.36 (local, 1 thread)" --resume)
+prefix=smollm2-135m
+case "$answer_format" in
+  text) ;;
+  json) common+=(--answer-format json --structured-dialect llama-cpp); prefix=smollm2-135m-json ;;
+  *) echo "answer format must be text or json, not $answer_format" >&2; exit 2 ;;
+esac
+if [ -n "${PILOT:-}" ]; then common+=(--max-calls "$PILOT"); fi
 if [ "$which_runs" = random ] || [ "$which_runs" = all ]; then
   time "$HINTBENCH" record "${common[@]}" --suite random --max-feedback 5 \
-    --run-id smollm2-135m-collision-random --out "$RUNS/smollm2-135m-collision-random" --quiet
+    --run-id "$prefix-collision-random" --out "$RUNS/$prefix-collision-random" --quiet
 fi
 if [ "$which_runs" = handcrafted ] || [ "$which_runs" = all ]; then
   time "$HINTBENCH" record "${common[@]}" --suite handcrafted --trials 1 --max-feedback 20 \
-    --run-id smollm2-135m-collision-handcrafted --out "$RUNS/smollm2-135m-collision-handcrafted" \
-    --quiet
+    --run-id "$prefix-collision-handcrafted" --out "$RUNS/$prefix-collision-handcrafted" --quiet
 fi

@@ -69,10 +69,6 @@ def _all_groups(mask: np.ndarray, k: int) -> Any:
     return mask.reshape(mask.shape[0], -1, k).all(axis=2)
 
 
-def _as_bool(a: np.ndarray) -> np.ndarray:
-    return a if a.dtype == np.bool_ else a.astype(bool)
-
-
 class CompiledPolygons:
     """A list of polygons flattened for vectorised tests at one integer scale."""
 
@@ -81,16 +77,8 @@ class CompiledPolygons:
         verts = [v for p in self.polygons for v in p.vertices]
         self.n_polygons = len(self.polygons)
         sizes = [len(p.vertices) for p in self.polygons]
-        self.sizes = sizes
-        self.starts = np.cumsum([0, *sizes[:-1]]).astype(np.intp) if sizes else np.zeros(0, np.intp)
-        nxt: list[int] = []
-        offset = 0
-        for size in sizes:
-            nxt.extend(offset + (i + 1) % size for i in range(size))
-            offset += size
-        self.next_index = np.array(nxt, dtype=np.intp)
         self.vertices = verts
-        self.lcm = math.lcm(*(c.denominator for v in verts for c in v)) if verts else 1
+        self.lcm = math.lcm(*(c.denominator for v in verts for c in v))  # 1 when there are none
         # Padding to width K: slot i of polygon j is vertex i (i < size) or vertex 0, and the
         # edge of slot i runs to the next vertex (i < size) or is the zero edge v0 -> v0.
         self.width = _group_width(sizes)
@@ -106,23 +94,17 @@ class CompiledPolygons:
                     pad.append(offset)
                     pad_next.append(offset)
             offset += size
-        self.pad_index = np.array(pad, dtype=np.intp)
-        self.pad_next = np.array(pad_next, dtype=np.intp)
+        self.pad_index = np.array(pad)
+        self.pad_next = np.array(pad_next)
         self._scaled: dict[object, tuple[np.ndarray, np.ndarray, int]] = {}
-        self._ints: dict[int, tuple[list[int], list[int]]] = {}
         self._homogeneous: dict[object, tuple[np.ndarray, np.ndarray]] = {}
 
     def scaled_ints(self, scale: int) -> tuple[list[int], list[int]]:
-        """Vertex x and y multiplied by `scale` (which the lcm must divide), as Python ints."""
-        hit = self._ints.get(scale)
-        if hit is None:
-            xs = [v[0].numerator * (scale // v[0].denominator) for v in self.vertices]
-            ys = [v[1].numerator * (scale // v[1].denominator) for v in self.vertices]
-            hit = (xs, ys)
-            if len(self._ints) > 8:
-                self._ints.clear()
-            self._ints[scale] = hit
-        return hit
+        """Vertex x and y multiplied by `scale` (which the lcm must divide), as Python ints.
+        Not cached: its callers cache what they build from it."""
+        xs = [v[0].numerator * (scale // v[0].denominator) for v in self.vertices]
+        ys = [v[1].numerator * (scale // v[1].denominator) for v in self.vertices]
+        return xs, ys
 
     def scaled(self, scale: int, dtype: type) -> tuple[np.ndarray, np.ndarray]:
         """Vertex x and y arrays multiplied by `scale` (which the lcm must divide)."""
@@ -139,13 +121,8 @@ class CompiledPolygons:
 
     def max_abs_scaled(self, scale: int) -> int:
         """The largest |coordinate| at this scale, computed without building arrays."""
-        if not self.vertices:
-            return 0
-        return max(
-            max(abs(v[0].numerator) * (scale // v[0].denominator),
-                abs(v[1].numerator) * (scale // v[1].denominator))
-            for v in self.vertices
-        )
+        xs, ys = self.scaled_ints(scale)
+        return max(map(abs, xs + ys), default=0)
 
     def homogeneous(self, scale: int, dtype: type) -> tuple[np.ndarray, np.ndarray]:
         """(E, V) at this scale, each (3, n_polygons * width), padded as described above.
@@ -249,14 +226,15 @@ def collision_matrix(
     k = compiled.width
     e, v = compiled.homogeneous_from(vx, vy)
     # Edge axes: both endpoints strictly outside (right of) the same edge.
-    out_a = _as_bool(_points(ax, ay) @ e < 0)
-    out_b = _as_bool(_points(bx, by) @ e < 0)
+    # (Comparisons give bool arrays for int64 and object operands alike.)
+    out_a = _points(ax, ay) @ e < 0
+    out_b = _points(bx, by) @ e < 0
     sep = _any_groups(out_a & out_b, k)
     # Segment axis: every vertex strictly on one side of the line ab, (a, 1) x (b, 1).
     line = np.stack((ay - by, bx - ax, ax * by - ay * bx), axis=1)
     side = line @ v
-    sep |= _all_groups(_as_bool(side > 0), k)
-    sep |= _all_groups(_as_bool(side < 0), k)
+    sep |= _all_groups(side > 0, k)
+    sep |= _all_groups(side < 0, k)
     return ~sep
 
 
@@ -298,7 +276,7 @@ def path_facts(problem: Problem, path: Sequence[Point], workspace_check: bool) -
     # Every waypoint against every edge line (obstacles', then init's, goal's, workspace's).
     w: np.ndarray = np.array((xs, ys, [1] * n), dtype=dtype).reshape(3, n).T
     cw = w @ e
-    neg = _as_bool(cw < 0)  # strictly right of the edge
+    neg = cw < 0  # strictly right of the edge (a bool array for either dtype)
     split = cp.n_obstacle_cols
 
     # Containment in the three regions: no edge has the waypoint strictly outside.
@@ -328,8 +306,8 @@ def path_facts(problem: Problem, path: Sequence[Point], workspace_check: bool) -
             line[:, 1] = bx - ax
             line[:, 2] = ax * by - ay * bx
             side = line @ v
-            sep |= _all_groups(_as_bool(side > 0), k)
-            sep |= _all_groups(_as_bool(side < 0), k)
+            sep |= _all_groups(side > 0, k)
+            sep |= _all_groups(side < 0, k)
             collide = ~sep
         seg_idx, obs_idx = np.nonzero(collide)
         if len(seg_idx):

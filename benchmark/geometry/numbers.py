@@ -80,7 +80,7 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
             raise NumberError(f"{clip(value)} is too large (more than {MAX_INTEGER_DIGITS} "
                               "integer digits)")
         result = Fraction(value)
-        digits = len(str(abs(value)).rstrip("0")) or 1
+        digits = None  # an int within the |x| <= 1e6 bound has at most 7 digits
     elif isinstance(value, Decimal):
         if not value.is_finite():
             raise NumberError(f"{clip(value)} is not a finite number")
@@ -114,7 +114,8 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
 
 
 def _decimal_shape(value: Decimal) -> tuple[int, int]:
-    """(significant digits, decimal places) of a finite Decimal, counted without rounding.
+    """(significant digits, decimal places) of a finite Decimal, counted without rounding;
+    the places are negative for a multiple of a power of ten (1E+3 has -3).
 
     Decimal.normalize() would round to the context precision (28 digits), so count by hand.
     """
@@ -126,7 +127,7 @@ def _decimal_shape(value: Decimal) -> tuple[int, int]:
     while digits and digits[-1] == 0:
         digits.pop()
         exponent += 1
-    return len(digits), max(0, -exponent)
+    return len(digits), -exponent
 
 
 def is_terminating(value: Fraction) -> bool:
@@ -150,9 +151,9 @@ def format_decimal(value: Fraction) -> str:
     sign = "-" if num < 0 else ""
     if k == 0:
         return f"{sign}{scaled}"
+    # k is the fewest places, so the last digit is not 0 (else k - 1 places would do).
     digits = str(scaled).rjust(k + 1, "0")
-    whole, frac = digits[:-k], digits[-k:].rstrip("0")
-    return f"{sign}{whole}.{frac}" if frac else f"{sign}{whole}"
+    return f"{sign}{digits[:-k]}.{digits[-k:]}"
 
 
 def format_exact(value: Fraction) -> str:
@@ -165,7 +166,7 @@ def format_exact(value: Fraction) -> str:
 def parse_exact(text: str) -> Fraction:
     """Inverse of `format_exact`: a decimal string or `"p/q"`."""
     if "/" in text:
-        num, den = text.split("/", 1)
+        num, _, den = text.partition("/")
         return Fraction(int(num), int(den))
     return to_fraction(text)
 

@@ -32,10 +32,9 @@ def cross(o: Point, a: Point, b: Point) -> Fraction:
 def signed_area2(vertices: Sequence[Point]) -> Fraction:
     """Twice the signed area (shoelace); positive for counter-clockwise order."""
     n = len(vertices)
-    return sum(
-        (vertices[i][0] * vertices[(i + 1) % n][1] - vertices[(i + 1) % n][0] * vertices[i][1]
-         for i in range(n)),
-        Fraction(0),
+    return sum(  # type: ignore[return-value] - a sum of >= 3 Fractions is a Fraction
+        vertices[i][0] * vertices[(i + 1) % n][1] - vertices[(i + 1) % n][0] * vertices[i][1]
+        for i in range(n)
     )
 
 
@@ -122,13 +121,12 @@ def segment_polygon_interval(
         e = (w[0] - v[0], w[1] - v[1])
         c0 = e[0] * (a[1] - v[1]) - e[1] * (a[0] - v[0])  # cross(e, a - v)
         c1 = e[0] * d[1] - e[1] * d[0]  # cross(e, d)
-        if c1 == 0:
-            if c0 < 0:
-                return None
-        elif c1 > 0:
+        if c1 > 0:
             lo = max(lo, -c0 / c1)
-        else:
+        elif c1 < 0:
             hi = min(hi, -c0 / c1)
+        elif c0 < 0:  # parallel to the edge and strictly outside it
+            return None
         if lo > hi:
             return None
     return lo, hi

@@ -1,0 +1,190 @@
+"""Edge cases of the verdict logic that mutation testing (tools/mutation.sh) showed no other test
+pinned: limits at their exact boundary, the int64 fast path's overflow bound from each side,
+predicates that are 1 (not 0) at the integer scale, caches that must stay consistent, and the
+exact shape of the verdict JSON. Each test names the mistake it would catch."""
+
+from __future__ import annotations
+
+from decimal import Decimal
+from fractions import Fraction
+
+import pytest
+from test_checker_reference import build, check_all
+
+from benchmark.checker import check_path, exact
+from benchmark.checker.path import MAX_WAYPOINTS, PathError, parse_path
+from benchmark.checker.verdict import without_witnesses
+from benchmark.geometry.numbers import (
+    MAX_INTEGER_DIGITS,
+    NumberError,
+    format_decimal,
+    is_terminating,
+    loads_exact,
+    parse_exact,
+    to_fraction,
+)
+from benchmark.geometry.polygon import Polygon
+from benchmark.limits import MAX_DECIMAL_PLACES, MAX_LITERAL_CHARS
+
+F = Fraction
+SQUARE = [(0, 0), (1, 0), (1, 1), (0, 1)]
+GOAL = [(18, 18), (19, 18), (19, 19), (18, 19)]
+
+
+# --- limits at their boundary ---------------------------------------------------------------------
+
+
+def test_a_path_of_exactly_max_waypoints_is_accepted_and_one_more_refused():
+    path = [[i % 7, i % 5] for i in range(MAX_WAYPOINTS)]
+    assert len(parse_path(path)) == MAX_WAYPOINTS
+    with pytest.raises(PathError):
+        parse_path([*path, [0, 0]])
+
+
+def test_integer_digits_limit_is_exact():
+    assert to_fraction(10**MAX_INTEGER_DIGITS - 1) == 10**MAX_INTEGER_DIGITS - 1
+    with pytest.raises(NumberError, match="too large"):
+        to_fraction(10**MAX_INTEGER_DIGITS)
+    largest = Decimal("9" * MAX_INTEGER_DIGITS + ".5")  # adjusted() is 29: the largest allowed
+    assert to_fraction(largest) == F(int("9" * MAX_INTEGER_DIGITS) * 10 + 5, 10)
+    with pytest.raises(NumberError, match="too large"):
+        to_fraction(Decimal("1E30"))
+
+
+def test_json_integer_literals_meet_the_digit_limit_before_python_reads_them():
+    assert loads_exact("1" + "0" * (MAX_INTEGER_DIGITS - 1)) == 10 ** (MAX_INTEGER_DIGITS - 1)
+    with pytest.raises(NumberError, match=f"at most {MAX_INTEGER_DIGITS}"):
+        loads_exact("1" + "0" * MAX_INTEGER_DIGITS)
+    with pytest.raises(NumberError, match=f"at most {MAX_INTEGER_DIGITS}"):
+        loads_exact("[-" + "7" * (MAX_INTEGER_DIGITS + 1) + "]")
+
+
+def test_decimal_places_limit_is_exact_and_trailing_zeros_are_not_places():
+    assert to_fraction(Decimal("0." + "0" * (MAX_DECIMAL_PLACES - 1) + "1")) == \
+        F(1, 10**MAX_DECIMAL_PLACES)
+    with pytest.raises(NumberError, match="decimal places"):
+        to_fraction(Decimal("0." + "0" * MAX_DECIMAL_PLACES + "1"))
+    assert to_fraction(Decimal("1." + "0" * 40)) == 1  # zeros after the last digit
+    assert to_fraction(Decimal("1.5E+25")) == 15 * 10**24  # a positive exponent has no places
+    assert to_fraction(Decimal("-0.000")) == 0
+
+
+def test_a_literal_of_exactly_the_length_limit_is_read():
+    text = "0." + "0" * (MAX_LITERAL_CHARS - 3) + "1"
+    assert len(text) == MAX_LITERAL_CHARS
+    assert loads_exact(text) == Decimal(text)  # read exactly (to_fraction then checks places)
+    with pytest.raises(NumberError, match="too long"):
+        loads_exact(text + "1")
+
+
+@pytest.mark.parametrize("value, terminates", [
+    (F(1, 5**30), True), (F(7, 2**70 * 5**3), True), (F(1, 3 * 2**100), False), (F(2, 3), False),
+    (F(5), True),
+])
+def test_terminating_decimals_on_big_denominators(value, terminates):
+    assert is_terminating(value) is terminates
+
+
+@pytest.mark.parametrize("value, text", [
+    (F(0), "0"), (F(5), "5"), (F(-3, 10), "-0.3"), (F(1, 8), "0.125"), (F(-12345, 100), "-123.45"),
+    (F(10**6), "1000000"), (F(1, 2**10), "0.0009765625"), (F(7, 5**4), "0.0112"),
+])
+def test_format_decimal_writes_the_fewest_places(value, text):
+    assert format_decimal(value) == text
+
+
+def test_parse_exact_reads_fractions_and_refuses_two_slashes():
+    assert parse_exact("-3/4") == F(-3, 4) and parse_exact("2.5") == F(5, 2)
+    with pytest.raises(ValueError):
+        parse_exact("1/2/3")
+
+
+def test_bounds_are_per_axis():
+    poly = Polygon.from_vertices([(0, 0), (4, 1), (3, 7)])
+    assert poly.bounds() == (0, 4, 0, 7)
+
+
+# --- the exact engine -------------------------------------------------------------------------------
+
+
+def test_a_vertex_one_unit_from_the_segment_line_is_clear():
+    """The segment axis separates when every vertex is strictly on one side; here the nearest
+    vertex is exactly 1 at the integer scale (cross((2, 1), (1, 1)) = 1), not 0."""
+    spec, problem = build([(-1, -1), (0, -1), (0, 0), (-1, 0)], GOAL,
+                          [[(1, 1), (10, 20), (-8, 20)]])
+    ref = check_all(spec, problem, [(F(0), F(0)), (F(2), F(1))])
+    assert ref.pairs == ()
+
+
+def test_a_witness_respects_a_bound_whose_coefficient_is_one():
+    """The clip's lower bound comes from an edge with cross(edge, b - a) = 1: the only common
+    point is the vertex (0, 0), and a clip that ignored that edge would report (0, 0.5)."""
+    spec, problem = build(SQUARE, GOAL, [[(0, 0), (1, 3), (2, 3)]])
+    path = [(F(0), F(1)), (F(0), F(0))]
+    check_all(spec, problem, path)
+    [collision] = check_path(problem, path).collisions
+    assert collision.hits[0].witness == (0, 0)
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_int64_overflow_is_avoided_when_the_path_is_large(sign):
+    """At scale 10**6, x = 699230.811806 scales to 7e11, past the 2**30 bound of the int64 path,
+    and its products with the obstacle's scaled edges (about 2.4e8) pass 2**63. Forced into
+    int64, the wrapped signs lose the collision (a search found this case). Mirrored through
+    the origin, the large values are all negative, so both ends of the path's range count."""
+    ob = [(-69, 113), (88, -124), (-1, 119)]
+    init = SQUARE if sign > 0 else [(-1, -1), (0, -1), (0, 0), (-1, 0)]
+    spec, problem = build(init, GOAL, [[(sign * x, sign * y) for x, y in ob]],
+                          workspace=[(-200, -200), (200, -200), (200, 200), (-200, 200)])
+    path = [(F(sign, 2), F(sign, 2)), (sign * F(349615405903, 500000), sign * F(62564387, 10**6))]
+    ref = check_all(spec, problem, path)
+    assert ref.pairs == ((0, 0),)
+
+
+def test_int64_overflow_is_avoided_when_the_problem_is_large():
+    """A workspace of +-123456.789012 scales to 1.2e11: its own edge products overflow int64,
+    however small the path."""
+    big = F(123456789012, 10**6)
+    spec, problem = build(SQUARE, GOAL, [[(5, 5), (6, 5), (6, 6)]],
+                          workspace=[(-big, -big), (big, -big), (big, big), (-big, big)])
+    ref = check_all(spec, problem, [(F(1, 2), F(1, 2)), (F(1, 10**6), F(7)), (F(37, 2), F(37, 2))])
+    assert ref.outside_workspace == ()
+
+
+def test_no_obstacles_means_the_first_point_does_not_collide():
+    _, problem = build(SQUARE, GOAL, [])
+    facts = exact.path_facts(problem, [(F(1, 2), F(1, 2)), (F(18), F(18))], True)
+    assert facts.first_point_collides is False and facts.hits == [[]]
+
+
+def test_the_compiled_problem_cache_evicts_first_in_first_out(monkeypatch):
+    monkeypatch.setattr(exact, "_CACHE", {})
+    monkeypatch.setattr(exact, "_CACHE_SIZE", 2)
+    problems = [build(SQUARE, GOAL, [[(5, 5), (6 + i, 5), (6, 6)]])[1] for i in range(3)]
+    compiled = [exact.compile_problem(p) for p in problems]
+    assert [c.problem for c in compiled] == problems
+    assert list(exact._CACHE) == [id(problems[1]), id(problems[2])]
+    assert exact.compile_problem(problems[2]) is compiled[2]  # a hit, not a recompile
+
+
+# --- the verdict's shape --------------------------------------------------------------------------
+
+
+def test_the_verdict_json_has_exactly_the_documented_keys():
+    spec, problem = build(SQUARE, GOAL, [[(5, 5), (6, 5), (6, 6)]])
+    verdict = check_path(problem, [(F(1, 2), F(1, 2)), (F(7), F(6)), (F(18.5), F(18.5))])
+    data = verdict.to_json()
+    assert [c["segment"] for c in data["collisions"]] == [0]
+    assert set(data["collisions"][0]) == {"segment", "hits"}
+    assert set(data["collisions"][0]["hits"][0]) == {"obstacle", "witness"}
+
+
+def test_without_witnesses_keeps_every_pair_and_zeroes_only_the_witnesses():
+    spec, problem = build(SQUARE, GOAL, [[(5, 5), (6, 5), (6, 6)], [(8, 4), (9, 4), (9, 9)]])
+    verdict = check_path(problem, [(F(1, 2), F(1, 2)), (F(10), F(6)), (F(18.5), F(18.5))])
+    stripped = without_witnesses(verdict)
+    assert stripped.colliding_pairs() == verdict.colliding_pairs() and verdict.colliding_pairs()
+    assert all(h.witness == (0, 0) and type(h.witness[0]) is Fraction
+               for c in stripped.collisions for h in c.hits)
+    assert [c.segment for c in stripped.collisions] == [c.segment for c in verdict.collisions]
+    assert stripped.valid == verdict.valid and stripped.prefix == verdict.prefix
