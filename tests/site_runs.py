@@ -5,7 +5,7 @@
 * recorded runs through the real SDK and serve-baseline: a baseline under its own id (a
   reference row), two "models" that are baselines under other names (serve-baseline aliases)
   on the random suite's standard track, one more with custom settings (no workspace check,
-  feedback cap 40), and the baseline itself on the standard track;
+  feedback cap 40), one asked for JSON answers, and the baseline itself on the standard track;
 * a tampered copy of a recorded run, resealed, with a hand-written verification.json.
 """
 
@@ -79,6 +79,8 @@ def make_runs(tmp: Path) -> dict[str, Path]:
         custom = _record(tmp, "acme-custom", "acme-planner", url, workspace_check=False,
                          max_feedback=40)
         greedy_random = _record(tmp, "baseline-greedy-random", "baseline-greedy", url)
+        # The same "model" asked for JSON answers: its own track, compared with its text run.
+        acme_json = _record(tmp, "acme-json", "acme-planner", url, answer_format="json")
     # A tampered copy: better results claimed, resealed, with a hand-written verification.json
     # whose run hash is right. No file in a run makes it verified.
     tampered = tmp / "tampered" / "acme-tampered"
@@ -91,4 +93,5 @@ def make_runs(tmp: Path) -> dict[str, Path]:
     (tampered / "verification.json").write_text(json.dumps({"run_hash": run_hash(tampered)}))
     return {"greedy": greedy, "oracle": oracle, "ft": ft, "recorded": tmp / "cassettes" / "rec",
             "acme": acme, "zeta": zeta, "custom": custom, "greedy_random": greedy_random,
+            "acme_json": acme_json,
             "tampered": tampered, "tmp": tmp}

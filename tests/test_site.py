@@ -202,6 +202,21 @@ def test_custom_settings_are_a_track_of_their_own_with_their_differences_labelle
     assert not any("acme-custom" in g for g in groups)
 
 
+def test_a_json_run_has_its_own_track_and_a_paired_difference_with_its_text_run(site):
+    board = _board(site)
+    [track] = [t for t in _track(board, "random", False)
+               if any(r["id"] == "acme-json" for r in t["rows"])]
+    assert track["differs"] == ["answers json (standard text)",
+                                "structured dialect openai (standard provider default)"]
+    assert track["settings"]["answer_format"] == "json"
+    [effect] = [e for e in board["format_effects"] if e["suite"] == "random"]
+    assert (effect["json"], effect["text"]) == ("acme-json", "acme-standard")
+    assert effect["problems"] == 100 and effect["json_format_rate"] == "0%"
+    assert effect["difference"] == "+0.0"  # the same baseline: the same paths either way
+    index = (site / "index.html").read_text()
+    assert 'id="format-effects-random"' in index and "Does structured output help?" in index
+
+
 def test_local_runs_and_baselines_carry_no_rank_and_no_tie_group(site):
     board = _board(site)
     for track in board["tracks"]:

@@ -14,6 +14,10 @@ Holm's adjustment over all pairs of the track (the comparison pages show those).
 "Does a hint help this model?": for a model with runs of several presets in one track, the
 paired difference of their S% over the problems both ran, with a bootstrap interval that
 resamples the same problems for both runs, and the sign-flip test's p.
+
+"Does structured output help this model?": the same paired difference between a model's json
+run and its text run of the same preset in a suite, when their tracks differ only in the answer
+format (and dialect). They are in different tracks, so this is per suite, not per table.
 """
 
 from __future__ import annotations
@@ -81,6 +85,10 @@ class TrackTable:
 class SuiteSection:
     suite: str
     tables: list[TrackTable]
+    format_effects: list[dict[str, Any]] = field(default_factory=list)
+
+
+FORMAT_FIELDS = ("answer_format", "structured_dialect")
 
 
 def _row(run: SiteRun, suite: str) -> Row:
@@ -143,6 +151,26 @@ def _preset_effects(table: TrackTable) -> None:
                                          "preset_a": pa, "preset_b": pb, "test": test})
 
 
+def _format_effects(suite: str, runs: Sequence[SiteRun]) -> list[dict[str, Any]]:
+    """Each (model, preset) with a text run and a json run whose tracks differ only in the
+    answer format: json minus text, paired over the problems both ran."""
+    def rest(run: SiteRun) -> tuple[Any, ...]:
+        return tuple(kv for kv in run.track(suite).settings if kv[0] not in FORMAT_FIELDS)
+
+    usable = [r for r in runs if r.status != "failed" and suite in r.suite_names
+              and r.source.kind != "transcribed"]
+    out = []
+    for text in sorted((r for r in usable if r.track(suite).get("answer_format") == "text"),
+                       key=lambda r: r.id):
+        for js in sorted((r for r in usable if r.track(suite).get("answer_format") == "json"),
+                         key=lambda r: r.id):
+            if (js.model, js.preset) == (text.model, text.preset) and rest(js) == rest(text):
+                out.append({"model": text.model, "preset": text.preset, "json": js,
+                            "text": text, "dialect": js.track(suite).get("structured_dialect"),
+                            "test": pair_test(js, text, suite)})
+    return out
+
+
 def build_table(suite: str, track: Track, runs: Sequence[SiteRun],
                 references: Sequence[SiteRun]) -> TrackTable:
     """One track's table: its runs (in this track) and the matching reference rows."""
@@ -203,5 +231,5 @@ def build_board(runs: Sequence[SiteRun]) -> list[SuiteSection]:
                               [r for r in reference_runs if reference_matches(t, r.track(suite))])
                   for t in tracks]
         tables.sort(key=lambda t: (not t.standard, t.differs))
-        sections.append(SuiteSection(suite, tables))
+        sections.append(SuiteSection(suite, tables, _format_effects(suite, runs)))
     return sections

@@ -231,6 +231,13 @@ def _leaderboard(runs: Sequence[SiteRun], paper: PaperTables,
                 "a score); statuses were earned by this build's own verification; S% is the mean "
                 "of per-problem success rates; intervals resample problems, not trials",
         "runs": [_run_record(r) for r in runs], "tracks": _track_records(sections),
+        "format_effects": [{k: e[k] for k in ("model", "preset", "dialect", "json", "text",
+                                               "json_s", "text_s", "json_format_rate",
+                                               "text_format_rate", "difference", "interval",
+                                               "p", "problems")} | {"suite": sec.suite}
+                           for sec in sections
+                           for e in (pages.format_effect_context(x, sec.suite)
+                                     for x in sec.format_effects)],
         "reported": _reported_records(paper),
     }
     text = json.dumps(doc, indent=1, sort_keys=True, ensure_ascii=False) + "\n"

@@ -160,6 +160,30 @@ def track_context(table: TrackTable) -> dict[str, Any]:
             "ranked": len(table.ranked)}
 
 
+def format_effect_context(effect: dict[str, Any], suite: str) -> dict[str, Any]:
+    """One row of "does structured output help?": json minus text, in percentage points."""
+    from benchmark.site.comparisons import interval_points, signed_points
+
+    js, text, test = effect["json"], effect["text"], effect["test"]
+    score = {r.id: r.suite_score(suite) for r in (js, text)}
+    return {"model": effect["model"], "preset": effect["preset"],
+            "dialect": effect["dialect"] or "",
+            "json": js.id, "json_href": f"runs/{js.id}/index.html",
+            "text": text.id, "text_href": f"runs/{text.id}/index.html",
+            "json_s": fixed(score[js.id] * 100, 1) if score[js.id] is not None else "-",
+            "text_s": fixed(score[text.id] * 100, 1) if score[text.id] is not None else "-",
+            "json_format_rate": _format_rate(js, suite), "text_format_rate": _format_rate(text, suite),
+            "difference": signed_points((score[js.id] or 0) - (score[text.id] or 0)),
+            "interval": interval_points(test), "p": p_value(test.p), "problems": test.problems}
+
+
+def _format_rate(run: SiteRun, suite: str) -> str:
+    """The share of a suite's proposals that were format errors, as a percentage."""
+    s = (run.results.get("suites") or {}).get(suite) or {}
+    proposals, errors = s.get("proposals") or 0, s.get("format_errors") or 0
+    return f"{100 * errors / proposals:.0f}%" if proposals else "-"
+
+
 def reported_rows(paper: PaperTables) -> list[dict[str, Any]]:
     """One row per (paper table, model column), pooled as hintbench pools a run."""
     rows = []
@@ -226,7 +250,9 @@ def index_context(sections: Sequence[SuiteSection], runs: Sequence[SiteRun],
     reported = reported_rows(paper)
     suites: list[dict[str, Any]] = [
         {"suite": sec.suite, "label": SUITE_LABELS.get(sec.suite, sec.suite),
-         "tables": [track_context(t) for t in sec.tables]} for sec in sections]
+         "tables": [track_context(t) for t in sec.tables],
+         "format_effects": [format_effect_context(e, sec.suite) for e in sec.format_effects]}
+        for sec in sections]
     all_rows = [r for sec in suites for t in sec["tables"] for r in t["rows"]]
     options = {
         "model": sorted({r["model"] for r in all_rows} | {r["model"] for r in reported}),
