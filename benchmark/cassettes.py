@@ -8,7 +8,9 @@ A recorded run is a folder `cassettes/<run-id>/`:
   images/<pixel-digest>.png         image payloads, stored once; requests hold the digest
 
 * Matching: method, scheme, host, port, path, query and the canonical JSON body. Interactions
-  play in order with no playback repeats.
+  play in recorded order with no playback repeats: the k-th request of a replay is compared
+  with the k-th recorded exchange only (`ordered_playback_class`), so a replay's matching is
+  linear in the episode's length.
 * Record mode is `none` unless `hintbench record` runs; nothing else turns recording on.
 * Secrets: request headers are reduced to `content-type` (so authorization, x-api-key,
   x-goog-api-key, openai-organization, openai-project and cookies never reach disk); the `key`
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import base64
 import contextlib
+import functools
 import gzip
 import hashlib
 import json
@@ -275,15 +278,89 @@ def cassette_path(run_folder: Path, problem_id: str, trial: int) -> Path:
     return run_folder / problem_id / f"trial-{trial}.json.gz"
 
 
+@functools.lru_cache(maxsize=1)
+def ordered_playback_class() -> type:
+    """vcrpy's Cassette, replaying in recorded order (defined on first use: vcr loads lazily).
+
+    A replay makes exactly the requests the recording made, in the same order (retried attempts
+    were dropped, and a replay makes one attempt), so the k-th request is compared only with
+    the k-th recorded exchange, in full, by the same matchers. vcrpy itself compares each
+    request with every recorded one, twice, after filtering it four times: quadratic in an
+    episode's length. Here a request is filtered and compared once (the stubs ask about the
+    same request object twice), so matching is O(1) in the episode's length. A request that is not the next
+    recorded one is a mismatch, reported as vcrpy reports one. Each request is compared once.
+    """
+    from vcr.cassette import Cassette
+    from vcr.errors import UnhandledHTTPRequestError
+    from vcr.matchers import requests_match
+    from vcr.record_mode import RecordMode
+
+    class OrderedPlayback(Cassette):  # type: ignore[misc]
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            self._next = 0
+            self._memo: tuple[Any, Any] | None = None
+            self._checked: tuple[Any, int, int | None] | None = None
+
+        def _filtered(self, request: Any) -> Any:
+            memo = self._memo
+            if memo is not None and memo[0] is request:
+                return memo[1]
+            filtered = self._before_record_request(request)
+            self._memo = (request, filtered)  # holding `request` keeps its id from being reused
+            return filtered
+
+        def _next_index(self, filtered: Any) -> int | None:
+            i = self._next
+            if self._checked is not None and self._checked[0] is filtered \
+                    and self._checked[1] == i:
+                return self._checked[2]  # the stubs ask twice about one request
+            found = i if filtered and i < len(self.data) \
+                and requests_match(filtered, self.data[i][0], self._match_on) else None
+            self._checked = (filtered, i, found)
+            return found
+
+        def _responses(self, request: Any) -> Iterator[tuple[int, Any]]:
+            i = self._next_index(self._filtered(request))
+            if i is not None:
+                yield i, self.data[i][1]
+
+        def can_play_response_for(self, request: Any) -> bool:
+            return (self._next_index(self._filtered(request)) is not None
+                    and self.record_mode != RecordMode.ALL
+                    and (self.rewound or self.allow_playback_repeats))
+
+        def play_response(self, request: Any) -> Any:
+            i = self._next_index(self._filtered(request))
+            if i is None:
+                raise UnhandledHTTPRequestError(f"The cassette ({self._path!r}) doesn't contain "
+                                                f"the request ({request!r}) asked for")
+            stored, response = self.data[i]
+            if i < self._loaded_count:
+                self._played_interactions.append((stored, response))
+            self.play_counts[i] += 1
+            self._next = i + 1
+            return response
+
+    return OrderedPlayback
+
+
 @contextlib.contextmanager
 def use_cassette(path: Path, *, record: bool) -> Iterator[Any]:
-    """Record a fresh cassette at `path`, or replay it (it must exist)."""
+    """Record a fresh cassette at `path`, or replay it (it must exist) in recorded order."""
     if record:
         path.unlink(missing_ok=True)
-    elif not path.is_file():
+        with make_vcr(record=True).use_cassette(str(path), record_on_exception=False,
+                                                allow_playback_repeats=False) as cass:
+            yield cass
+        return
+    if not path.is_file():
         raise CassetteError(f"missing cassette {path}")
-    with make_vcr(record=record).use_cassette(str(path), record_on_exception=False,
-                                              allow_playback_repeats=False) as cass:
+    from vcr.cassette import CassetteContextDecorator
+
+    config = make_vcr(record=False).get_merged_config(
+        path=str(path), record_on_exception=False, allow_playback_repeats=False)
+    with CassetteContextDecorator.from_args(ordered_playback_class(), **config) as cass:
         yield cass
 
 

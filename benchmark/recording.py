@@ -11,6 +11,7 @@ the parent merges their summaries in the run's fixed episode order.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import json
 import multiprocessing as mp
@@ -18,7 +19,7 @@ import os
 import re
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -210,10 +211,54 @@ def _payloads(config: RunConfig, jobs: list[Job], by_id: dict[str, Problem],
              "base_url": base_url, "policy": policy, "key_env": key_env} for j in jobs]
 
 
+_shared_pool: ProcessPoolExecutor | None = None
+
+
+@contextlib.contextmanager
+def worker_pool(jobs: int) -> Iterator[None]:
+    """One pool of `jobs` worker processes for a whole command (verify or replay of many runs):
+    each worker starts (and imports the provider SDK) once, not once per run. Runs inside the
+    block use it whatever `jobs` they are given; it is shut down, and every worker gone, when
+    the block ends. With jobs <= 1 every episode runs in this process."""
+    global _shared_pool
+    if jobs <= 1 or _shared_pool is not None:
+        yield
+        return
+    ctx = mp.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                               initargs=(None, None, os.getpid()))
+    _shared_pool = pool
+    try:
+        yield
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        _shared_pool = None
+        pool.shutdown(wait=True)
+
+
+def _drain(pool: ProcessPoolExecutor, worker: Callable[[dict[str, Any]], dict[str, Any]],
+           payloads: list[dict[str, Any]],
+           on_done: Callable[[dict[str, Any], dict[str, Any]], None]) -> None:
+    futures = {pool.submit(worker, p): p for p in payloads}
+    try:
+        for fut in as_completed(futures):
+            on_done(futures[fut], fut.result())
+    except BaseException:
+        for fut in futures:  # do not let queued episodes run after a failure
+            fut.cancel()
+        raise
+
+
 def _run_jobs(worker: Callable[[dict[str, Any]], dict[str, Any]], payloads: list[dict[str, Any]],
               jobs: int, max_calls: int | None, on_done: Callable[[dict[str, Any], dict[str, Any]], None]
               ) -> None:
-    """Run payloads in `jobs` worker processes (in-process when jobs == 1)."""
+    """Run payloads in `jobs` worker processes (in-process when jobs == 1), or in the command's
+    shared pool (`worker_pool`) when there is one and no call budget needs its own workers."""
+    if _shared_pool is not None and max_calls is None:
+        _drain(_shared_pool, worker, payloads, on_done)
+        return
     if jobs <= 1:
         budget = mp.Value("q", 0) if max_calls is not None else None
         _init_worker(budget, max_calls)
@@ -228,9 +273,7 @@ def _run_jobs(worker: Callable[[dict[str, Any]], dict[str, Any]], payloads: list
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
                                initargs=(budget, max_calls, os.getpid()))
     try:
-        futures = {pool.submit(worker, p): p for p in payloads}
-        for fut in as_completed(futures):
-            on_done(futures[fut], fut.result())
+        _drain(pool, worker, payloads, on_done)
     except BaseException:
         # Do not let queued episodes run (and, when recording, spend calls) after a failure.
         pool.shutdown(wait=True, cancel_futures=True)

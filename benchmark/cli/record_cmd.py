@@ -124,6 +124,43 @@ def _run_folders(paths: tuple[str, ...]) -> list[tuple[Path, bool]]:
     return folders
 
 
+def parse_shard(text: str) -> tuple[int, int]:
+    """`--shard K/N` -> (K, N), 1 <= K <= N <= 1000."""
+    k, sep, n = str(text).partition("/")
+    if sep and k.isdigit() and n.isdigit() and 1 <= int(k) <= int(n) <= 1000:
+        return int(k), int(n)
+    raise BadInputError(f"--shard {safe_text(str(text))}: give K/N with 1 <= K <= N, e.g. 1/2")
+
+
+def shard_of(run_id: str, n: int) -> int:
+    """The shard (1..n) of a run: from the sha256 of its id, so adding a run moves no other."""
+    import hashlib
+
+    return int.from_bytes(hashlib.sha256(run_id.encode("utf-8")).digest()[:8], "big") % n + 1
+
+
+def _reused_replay(folder: Path, target: Path) -> dict | None:  # type: ignore[type-arg]
+    """`replay --reuse`: the cached replay of a run `verify` passed (copied to `target`), or
+    None when the cache has no pass for the run as it is now under this hintbench."""
+    import shutil
+
+    from benchmark import verify_cache
+    from benchmark.runs.config import RunConfig
+    from benchmark.runs.rundir import RunDir, read_json
+
+    try:
+        doc = read_json(folder / "run.json")
+        entry = verify_cache.lookup(folder, doc) if isinstance(doc, dict) else None
+    except (OSError, ValueError, BadInputError):
+        entry = None
+    if entry is None:
+        return None
+    replayed = read_json(entry.replay_dir / "run.json")
+    RunDir(target).prepare(RunConfig.from_json(replayed["config"]), resume=False, force=True)
+    shutil.copytree(entry.replay_dir, target, dirs_exist_ok=True)
+    return replayed
+
+
 def _skip_unfinished(folder: Path, explicit: bool) -> bool:
     """In a folder of runs, an unfinished recording is reported and skipped (it may be a long
     recording committed part by part); named on its own, it is refused by verify and replay."""
@@ -141,7 +178,10 @@ def _skip_unfinished(folder: Path, explicit: bool) -> bool:
               help="Run directory for one replayed run [default: runs/replay-<run-id>].")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True)
 @click.option("--quiet", is_flag=True)
-def replay(paths, out, jobs, quiet):  # type: ignore[no-untyped-def]
+@click.option("--reuse", is_flag=True,
+              help="Take a run's replay from the verification cache when `hintbench verify` "
+              "passed this exact run under this exact hintbench; replay the others.")
+def replay(paths, out, jobs, quiet, reuse):  # type: ignore[no-untyped-def]
     """Replay recorded runs offline (no key, no network) and check they reproduce exactly.
 
     Re-renders every prompt and image, re-checks every path, re-parses every response and
@@ -151,24 +191,30 @@ def replay(paths, out, jobs, quiet):  # type: ignore[no-untyped-def]
     Example:
       hintbench replay                     # every run under cassettes/; -> identical results
       hintbench replay cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes)
+      hintbench replay --reuse             # after `hintbench verify`: no episode replayed
     """
-    from benchmark.recording import replay_run
+    from benchmark.recording import replay_run, worker_pool
     from benchmark.runs.table import format_results_text, run_label
 
     folders = _run_folders(paths)
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; replay one run at a time with it")
     tables = []
-    for folder, explicit in folders:
-        if _skip_unfinished(folder, explicit):
-            continue
-        target = Path(out) if out else Path("runs") / f"replay-{folder.name}"
-        doc = replay_run(folder, out=target, jobs=jobs,
-                         progress=None if quiet else _progress(f"replayed {folder.name}"))
-        cfg = doc["config"]
-        tables.append((f"{folder.name}: {run_label(cfg)}", doc["results"]))
-        click.echo(f"replayed {safe_text(str(folder))}: identical results "
-                   f"({len(doc['episodes'])} episodes) -> {safe_text(str(target))}")
+    with worker_pool(jobs):  # one pool of workers for every run
+        for folder, explicit in folders:
+            if _skip_unfinished(folder, explicit):
+                continue
+            target = Path(out) if out else Path("runs") / f"replay-{folder.name}"
+            doc = _reused_replay(folder, target) if reuse else None
+            verb = "reused the verified replay of"
+            if doc is None:
+                verb = "replayed"
+                doc = replay_run(folder, out=target, jobs=jobs,
+                                 progress=None if quiet else _progress(f"replayed {folder.name}"))
+            cfg = doc["config"]
+            tables.append((f"{folder.name}: {run_label(cfg)}", doc["results"]))
+            click.echo(f"{verb} {safe_text(str(folder))}: identical results "
+                       f"({len(doc['episodes'])} episodes) -> {safe_text(str(target))}")
     if not quiet:
         click.echo(format_results_text(tables))
 
@@ -228,7 +274,10 @@ def show_cassette(path: str, as_json: bool) -> None:
 @click.option("--out", default=None, type=click.Path(file_okay=False),
               help="Also write the replayed run directory (one run only).")
 @click.option("--tables", is_flag=True, help="Print the paper-style table of the verified runs.")
-def verify(paths, jobs, out, tables):  # type: ignore[no-untyped-def]
+@click.option("--shard", default=None, metavar="K/N",
+              help="Verify only shard K of N (1 <= K <= N): a fixed partition by run id, so a "
+              "CI matrix of N jobs verifies every run exactly once.")
+def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
     """Verify submitted runs completely and offline; a pass writes verification.json.
 
     Checks file hashes (files.json), path safety, size limits, run.json's schema, a secret
@@ -239,24 +288,32 @@ def verify(paths, jobs, out, tables):  # type: ignore[no-untyped-def]
     Example:
       hintbench verify                      # every run under cassettes/; -> verified
       hintbench verify cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes
+      hintbench verify --shard 1/2          # the runs of shard 1 of 2; -> verified
     """
+    from benchmark.recording import worker_pool
     from benchmark.runs.rundir import read_json
     from benchmark.runs.table import format_results_text
     from benchmark.verify import verify_run
 
     folders = _run_folders(paths)
+    if shard is not None:
+        k, n = parse_shard(shard)
+        kept = [f for f in folders if shard_of(f[0].name, n) == k]
+        click.echo(f"shard {k}/{n}: {len(kept)} of {len(folders)} runs")
+        folders = kept
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; verify one run at a time with it")
     rows = []
-    for folder, explicit in folders:
-        if _skip_unfinished(folder, explicit):
-            continue
-        result = verify_run(folder, jobs=jobs, out=Path(out) if out else None)
-        for w in result["warnings"]:
-            click.echo(f"warning: {safe_message(w)}", err=True)
-        click.echo(f"verified {safe_text(str(folder))} ({result['episodes']} episodes, run hash "
-                   f"{result['run_hash'][:12]})")
-        doc = read_json(folder / "run.json")
-        rows.append((f"{folder.name}", doc["results"]))
+    with worker_pool(jobs):  # one pool of workers for every run
+        for folder, explicit in folders:
+            if _skip_unfinished(folder, explicit):
+                continue
+            result = verify_run(folder, jobs=jobs, out=Path(out) if out else None)
+            for w in result["warnings"]:
+                click.echo(f"warning: {safe_message(w)}", err=True)
+            click.echo(f"verified {safe_text(str(folder))} ({result['episodes']} episodes, run "
+                       f"hash {result['run_hash'][:12]})")
+            doc = read_json(folder / "run.json")
+            rows.append((f"{folder.name}", doc["results"]))
     if tables:
         click.echo(format_results_text(rows))

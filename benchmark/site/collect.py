@@ -146,10 +146,18 @@ def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
 def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lambda _m: None
                  ) -> list[RunSource]:
     """Classify, verify (when the cache has no pass) and return the runs, in the order found."""
+    from benchmark.recording import worker_pool
+
+    with worker_pool(jobs):  # one pool for every run the cache cannot vouch for
+        sources = _collect(find_run_paths(paths), jobs, log)
+    return sources
+
+
+def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
     from benchmark.sealing import run_hash
 
     sources: list[RunSource] = []
-    for path in find_run_paths(paths):
+    for path in paths:
         doc = _read(path)
         if doc.get("status") != "complete" or not doc.get("results"):
             log(f"skipping {path}: the run is not complete")

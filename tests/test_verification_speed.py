@@ -1,0 +1,163 @@
+"""What makes verification cheap without making it weaker: ordered playback (each request is
+filtered once and compared with exactly one recorded exchange, still in full), one worker pool
+per command, `replay --reuse` from the verification cache, and `verify --shard K/N`.
+The speed itself is measured by tools/bench_replay.py, never here."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import benchmark.cassettes as cassettes
+from benchmark.cli.record_cmd import parse_shard, shard_of
+from benchmark.errors import BadInputError
+from benchmark.providers.baseline_server import BaselineServer
+from benchmark.providers.retry import RetryPolicy
+from benchmark.recording import ReplayMismatch, record_run, replay_run, worker_pool
+from benchmark.runs.config import RunConfig
+
+FAST = RetryPolicy(max_retries=2, backoff_base_s=0.01, backoff_max_s=0.05,
+                   retry_after_cap_s=0.05, timeout_s=5)
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> Path:
+    """Two small recorded runs: long episodes (20 feedback rounds of baseline-straight, which
+    solves neither problem) and short ones."""
+    tmp = tmp_path_factory.mktemp("speed")
+    with BaselineServer() as server:
+        url = server.start()
+        for run_id, model, cap in (("long", "baseline-straight", 20), ("short", "baseline-greedy", 3)):
+            config = RunConfig(model=f"openai:{model}", problems=("wall", "easy"), trials=1,
+                               max_feedback=cap)
+            record_run(config, run_id=run_id, base_url=url, cassettes=tmp / "cassettes",
+                       out=tmp / "runs" / run_id, policy=FAST)
+    return tmp / "cassettes"
+
+
+def _exchanges(folder: Path) -> int:
+    return sum(len(cassettes.cassette_refs(c)) for c in folder.glob("*/trial-*.json.gz"))
+
+
+def test_each_request_is_filtered_once_and_compared_with_one_exchange(recorded, monkeypatch):
+    filtered, compared = [], []
+    real_filter, real_matcher = cassettes.before_record_request, cassettes.json_body_matcher
+
+    def counting_filter(request):  # type: ignore[no-untyped-def]
+        filtered.append(request.uri)
+        return real_filter(request)
+
+    def counting_matcher(r1, r2):  # type: ignore[no-untyped-def]
+        compared.append(1)
+        return real_matcher(r1, r2)
+
+    monkeypatch.setattr(cassettes, "before_record_request", counting_filter)
+    monkeypatch.setattr(cassettes, "json_body_matcher", counting_matcher)
+    folder = recorded / "long"
+    n = _exchanges(folder)
+    assert n == 42  # 21 proposals in each episode: the straight line solves neither problem
+    replay_run(folder, out=None)
+    # Loading filters each stored request once, and each live request is filtered once: 2n
+    # (vcrpy alone: 4 per live request). One body comparison per request (vcrpy alone: up to
+    # the episode's length, twice, per request).
+    assert len(filtered) == 2 * n
+    assert len(compared) == n
+
+
+def test_a_request_out_of_order_is_a_mismatch(recorded, tmp_path):
+    import gzip
+    import shutil
+
+    folder = tmp_path / "long"
+    shutil.copytree(recorded / "long", folder)
+    cassette = folder / "wall" / "trial-0.json.gz"
+    doc = json.loads(gzip.decompress(cassette.read_bytes()))
+    doc["interactions"][0], doc["interactions"][1] = doc["interactions"][1], doc["interactions"][0]
+    cassette.write_bytes(gzip.compress(json.dumps(doc).encode(), mtime=0))
+    # Every exchange is still in the cassette, but not where the replay asks for it.
+    with pytest.raises(ReplayMismatch, match="wall trial 0"):
+        replay_run(folder, out=None)
+
+
+def test_one_worker_pool_serves_every_run_of_a_command_and_none_outlives_it(recorded,
+                                                                             monkeypatch):
+    import benchmark.recording as recording
+
+    pools = []
+    real_drain = recording._drain
+
+    def spy(pool, *args):  # type: ignore[no-untyped-def]
+        pools.append(pool)
+        return real_drain(pool, *args)
+
+    monkeypatch.setattr(recording, "_drain", spy)
+    with worker_pool(2):
+        replay_run(recorded / "long", out=None, jobs=2)
+        replay_run(recorded / "short", out=None, jobs=2)
+        workers = {p.pid for p in pools[0]._processes.values()}
+    assert len(pools) == 2 and pools[0] is pools[1]
+    assert recording._shared_pool is None
+    assert not (workers & {p.pid for p in multiprocessing.active_children()})
+
+
+def _cli(*args: str, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "benchmark", *args], capture_output=True,
+                          text=True, timeout=300, env=env, cwd=ROOT)
+
+
+def test_replay_reuse_takes_the_verified_replay_and_replays_a_changed_run(recorded, tmp_path):
+    import os
+    import shutil
+
+    env = {**os.environ, "HINTBENCH_CACHE_DIR": str(tmp_path / "cache")}
+    runs = tmp_path / "runs"
+    shutil.copytree(recorded / "short", runs / "short")
+    first = _cli("replay", "--reuse", str(runs / "short"), "--out", str(tmp_path / "r1"), env=env)
+    assert first.returncode == 0 and "replayed" in first.stdout  # nothing cached yet
+    assert _cli("verify", str(runs / "short"), env=env).returncode == 0
+    second = _cli("replay", "--reuse", str(runs / "short"), "--out", str(tmp_path / "r2"), env=env)
+    assert second.returncode == 0 and "reused the verified replay of" in second.stdout
+    assert json.loads((tmp_path / "r2" / "run.json").read_text())["episodes"] == \
+        json.loads((tmp_path / "r1" / "run.json").read_text())["episodes"]
+    assert sorted(p.name for p in (tmp_path / "r2" / "episodes").iterdir()) == ["easy", "wall"]
+    # Any change to the run is a cache miss: it is replayed (and here refused) again.
+    doc = json.loads((runs / "short" / "run.json").read_text())
+    doc["results"]["overall"]["successes"] += 1
+    (runs / "short" / "run.json").write_text(json.dumps(doc))
+    third = _cli("replay", "--reuse", str(runs / "short"), "--out", str(tmp_path / "r3"), env=env)
+    assert third.returncode == 1 and "reused" not in third.stdout
+
+
+def test_shards_partition_the_runs_by_id():
+    ids = [f"run-{i}" for i in range(200)]
+    for n in (1, 2, 3, 7):
+        shards = [[r for r in ids if shard_of(r, n) == k] for k in range(1, n + 1)]
+        assert sorted(sum(shards, [])) == sorted(ids)  # every run in exactly one shard
+        assert all(shards) or n > len(ids)
+    assert [shard_of(r, 4) for r in ids] == [shard_of(r, 4) for r in ids]  # deterministic
+    assert shard_of("run-7", 4) == shard_of("run-7", 4)
+    assert parse_shard("2/3") == (2, 3)
+    for bad in ("0/2", "3/2", "a/b", "2", "1/0", "-1/2"):
+        with pytest.raises(BadInputError, match="give K/N"):
+            parse_shard(bad)
+
+
+def test_verify_shard_verifies_only_its_runs(recorded, tmp_path):
+    import os
+
+    env = {**os.environ, "HINTBENCH_CACHE_DIR": str(tmp_path / "cache")}
+    seen = []
+    for k in (1, 2):
+        done = _cli("verify", str(recorded), "--shard", f"{k}/2", env=env)
+        assert done.returncode == 0, done.stderr
+        seen += [line.split()[1] for line in done.stdout.splitlines()
+                 if line.startswith("verified ")]
+    assert sorted(Path(s).name for s in seen) == ["long", "short"]
+    bad = _cli("verify", str(recorded), "--shard", "3/2", env=env)
+    assert bad.returncode == 2 and "give K/N" in bad.stderr and "Traceback" not in bad.stderr
