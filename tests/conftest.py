@@ -24,6 +24,8 @@ TESTS_DIR = Path(__file__).resolve().parent
 if str(TESTS_DIR) not in sys.path:
     sys.path.insert(0, str(TESTS_DIR))
 
+from engines import ENGINE_RUNS  # noqa: E402 - needs the path above
+
 # The verification cache (benchmark/verify_cache.py) of the tests is their own, never the user's,
 # and goes when they end; subprocesses the tests start inherit it.
 _CACHE = tempfile.mkdtemp(prefix="hintbench-test-cache-")
@@ -102,3 +104,15 @@ def _cold_caches_under_mutation():  # type: ignore[no-untyped-def]
         free_space._CACHE.clear()
         collision._contact_point.cache_clear()
     yield
+
+
+@pytest.fixture(params=ENGINE_RUNS)
+def engine(request, monkeypatch):  # type: ignore[no-untyped-def]
+    """The checker engine a test runs: each of tests/engines.py's ENGINE_RUNS; "exact-arrays"
+    is the exact engine with its numpy route forced, so short paths test that route too."""
+    if request.param == "exact-arrays":
+        from benchmark.checker import exact
+
+        monkeypatch.setattr(exact, "SMALL_PATH_WORK", 0)
+        return "exact"
+    return request.param

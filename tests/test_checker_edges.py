@@ -151,10 +151,28 @@ def test_int64_overflow_is_avoided_when_the_problem_is_large():
     assert ref.outside_workspace == ()
 
 
-def test_no_obstacles_means_the_first_point_does_not_collide():
+@pytest.mark.parametrize("route", ["python", "arrays"])
+def test_no_obstacles_means_the_first_point_does_not_collide(route, monkeypatch):
+    monkeypatch.setattr(exact, "SMALL_PATH_WORK", 10**9 if route == "python" else 0)
     _, problem = build(SQUARE, GOAL, [])
     facts = exact.path_facts(problem, [(F(1, 2), F(1, 2)), (F(18), F(18))], True)
     assert facts.first_point_collides is False and facts.hits == [[]]
+
+
+def test_the_short_path_route_is_taken_below_its_work_limit(monkeypatch):
+    """Both routes give the same facts (every reference test runs both); this pins which one
+    a path takes, so the benchmark's figures are for the route they name."""
+    _, problem = build(SQUARE, GOAL, [[(5, 5), (6, 5), (6, 6)]])
+    cp = exact.compile_problem(problem)
+    assert cp.edges_per_point == 3 + 4 + 4 + 4
+    taken = []
+    monkeypatch.setattr(exact, "_small_path_facts",
+                        lambda *a: taken.append(True) or exact.PathFacts(True, True, [], [], False))
+    short = [(F(1, 2), F(1, 2))] * (exact.SMALL_PATH_WORK // cp.edges_per_point)
+    exact.path_facts(problem, short, True)
+    assert taken == [True]
+    exact.path_facts(problem, [*short, (F(1), F(1))], True)
+    assert taken == [True]  # one waypoint more: the arrays
 
 
 def test_the_compiled_problem_cache_evicts_first_in_first_out(monkeypatch):

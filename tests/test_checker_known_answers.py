@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import pytest
-from engines import ENGINES
+from engines import check_every_way
 
 from benchmark.checker import check_path, parse_path
 from benchmark.problems.suites import get_problem, suite_ids
@@ -187,7 +187,6 @@ def test_the_maze_is_walkable_around_its_walls_only_without_the_workspace_check(
 
 
 # --- the table ------------------------------------------------------------------------------
-@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("pid", list(VALID))
 def test_the_valid_path_is_valid(pid, engine):
     path = parse_path(VALID[pid])
@@ -196,7 +195,6 @@ def test_the_valid_path_is_valid(pid, engine):
     assert verdict.prefix == path
 
 
-@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize(("pid", "row"), ROWS, ids=[f"{p}-{i}" for p, rows in INVALID.items()
                                                      for i in range(len(rows))])
 def test_the_invalid_paths_get_their_known_answers(pid, row, engine):
@@ -228,5 +226,4 @@ def test_the_stored_certificate_is_valid(pid):
     cert = _certificate_path(problem)
     if cert is None:
         pytest.skip(f"{pid} carries no certificate yet (difficulty is {problem.difficulty!r})")
-    for engine in ENGINES:
-        assert check_path(problem, parse_path(cert), engine=engine).valid
+    assert all(v.valid for v in check_every_way(problem, parse_path(cert)))

@@ -13,7 +13,7 @@ from fractions import Fraction
 from unittest import mock
 
 import pytest
-from engines import ENGINES
+from engines import check_every_way
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from shapes import (
@@ -290,8 +290,7 @@ def test_a_segment_through_an_obstacle_interior_point_collides(problem, data):
     c = problem.obstacles[o].centroid()  # strictly inside (non-zero area)
     a = data.draw(st.tuples(decimals(-8, 28, 2), decimals(-8, 28, 2)))
     b = (2 * c[0] - a[0], 2 * c[1] - a[1])  # so that c is the midpoint of [a, b]
-    for engine in ENGINES:
-        verdict = check_path(problem, [a, b], engine=engine)
+    for verdict in check_every_way(problem, [a, b]):
         assert (0, o) in verdict.colliding_pairs()
 
 

@@ -16,7 +16,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from engines import ENGINES
+from engines import check_every_way
 from hypothesis import given
 from hypothesis import strategies as st
 from reference_checker import (
@@ -48,9 +48,8 @@ def build(init, goal, obstacles, workspace=None):  # type: ignore[no-untyped-def
 
 
 def check_all(spec, problem, path, workspace_check=True):  # type: ignore[no-untyped-def]
-    refs = [assert_matches_reference(spec, path, check_path(problem, path, engine=e,
-                                                             workspace_check=workspace_check),
-                                     workspace_check) for e in ENGINES]
+    refs = [assert_matches_reference(spec, path, verdict, workspace_check)
+            for verdict in check_every_way(problem, path, workspace_check)]
     return refs[0]
 
 
@@ -136,7 +135,6 @@ KNOWN = [
 
 
 @pytest.mark.parametrize(("path", "starts", "ends", "pairs", "first", "outside", "prefix"), KNOWN)
-@pytest.mark.parametrize("engine", ENGINES)
 def test_every_verdict_field_on_known_paths(engine, path, starts, ends, pairs, first, outside,
                                             prefix):
     spec, problem = build(box(0, 0, 1, 1), box(4, 4, 5, 5), [box(2, 2, 3, 3)])
@@ -163,8 +161,7 @@ def test_the_prefix_stops_at_a_waypoint_outside_the_workspace_only_when_it_is_ch
 @given(reference_cases(), st.booleans())
 def test_both_engines_match_the_reference_on_every_field(case, workspace_check):
     spec, problem, path = case
-    for engine in ENGINES:
-        verdict = check_path(problem, path, engine=engine, workspace_check=workspace_check)
+    for verdict in check_every_way(problem, path, workspace_check):
         assert_matches_reference(spec, path, verdict, workspace_check)
 
 

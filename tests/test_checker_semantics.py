@@ -14,7 +14,6 @@ from decimal import Decimal
 from fractions import Fraction
 
 import pytest
-from engines import ENGINES
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from shapes import SQUARE_OBSTACLE, box, make_path, make_problem, simple_problem
@@ -25,11 +24,6 @@ from benchmark.checker.verdict import segments_of
 from benchmark.errors import BadInputError, PathError
 from benchmark.geometry.numbers import parse_exact
 from benchmark.geometry.polygon import contains_point, cross, point_on
-
-
-@pytest.fixture(params=ENGINES)
-def engine(request):
-    return request.param
 
 
 def check(problem, *points, engine="exact", workspace_check=True):

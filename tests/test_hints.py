@@ -109,10 +109,11 @@ def test_contact_points_lie_in_their_obstacle(problem_id):
 
 # --- known answers for every field, found missing by mutation testing --------------------------
 
+from shapes import make_path, make_problem  # noqa: E402
+
 from benchmark.hints.collision import collision_hint  # noqa: E402
 from benchmark.hints.decimals import MAX_DECIMALS, shortest_point, shortest_value  # noqa: E402
 from benchmark.hints.free_space import free_points_on_line  # noqa: E402
-from shapes import make_path, make_problem  # noqa: E402
 
 
 def test_collision_hint_every_field():

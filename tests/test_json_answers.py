@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fakes import ScriptedModel
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -36,13 +37,12 @@ from benchmark.providers import anthropic_provider as ap
 from benchmark.providers import gemini_provider as gp
 from benchmark.providers import openai_provider as op
 from benchmark.providers.base import Message, ModelReply, ModelRequest
-from benchmark.providers.baseline_server import BaselineServer, HttpError
+from benchmark.providers.baseline_server import BaselineServer
 from benchmark.providers.retry import RetryPolicy
 from benchmark.recording import record_run, replay_run
 from benchmark.runs.config import PRESETS, RunConfig
 from benchmark.runs.table import run_label
 from benchmark.verify import verify_run
-from fakes import ScriptedModel
 
 FAST = RetryPolicy(max_retries=2, backoff_base_s=0.01, backoff_max_s=0.05,
                    retry_after_cap_s=0.05, timeout_s=5)

@@ -18,6 +18,9 @@ in such a dot product is below 2**61 and every partial sum below 3 * 2**61 < 2**
 int64 cannot overflow; otherwise the same expressions run on Python integers (numpy object
 arrays), which are exact at any size, only slower.
 
+A short path (`SMALL_PATH_WORK`) skips numpy: the same two tests on Python integers, per
+waypoint and edge, beat the arrays' fixed cost there.
+
 Polygons are padded to a common width K (a power of two up to 8): a padded slot repeats the
 first vertex and carries a zero edge, whose sign is 0, so it neither separates nor excludes.
 With K in {1, 2, 4, 8} the "any edge" / "every vertex" reductions over a polygon's K booleans
@@ -162,6 +165,21 @@ class CompiledPolygons:
         return e, v
 
 
+Lines = list[tuple[int, int, int]]  # (a, b, c): a*x + b*y + c = cross(edge, p - v)
+
+
+def _edge_lines(polygon: Polygon, scale: int) -> Lines:
+    """The polygon's edge lines at this scale, as the homogeneous columns of `homogeneous`
+    (unpadded): a*x + b*y + c > 0 left of the edge, < 0 strictly right (outside)."""
+    pts = [(v[0].numerator * (scale // v[0].denominator),
+            v[1].numerator * (scale // v[1].denominator)) for v in polygon.vertices]
+    out = []
+    for i, (vx, vy) in enumerate(pts):
+        wx, wy = pts[(i + 1) % len(pts)]
+        out.append((vy - wy, wx - vx, vx * wy - vy * wx))
+    return out
+
+
 class CompiledProblem:
     """Everything about a problem the exact engine reuses between calls."""
 
@@ -172,8 +190,29 @@ class CompiledProblem:
         self.lcm = math.lcm(self.obstacles.lcm, self.regions.lcm)
         self._max_abs: dict[int, int] = {}
         self._fused: dict[object, tuple[np.ndarray, np.ndarray]] = {}
+        self._lines: dict[int, tuple[list[Lines], list[list[Point]], list[Lines]]] = {}
         # Column split of the fused edge matrix: obstacles first, then the three regions.
         self.n_obstacle_cols = self.obstacles.n_polygons * self.obstacles.width
+        # Edge evaluations per waypoint: what the small-path test in `path_facts` weighs.
+        self.edges_per_point = sum(len(p.vertices) for p in (*problem.obstacles, problem.init,
+                                                              problem.goal, problem.workspace))
+
+    def lines(self, scale: int) -> tuple[list[Lines], list[list[Point]], list[Lines]]:
+        """(obstacle edge lines, obstacle vertices, region edge lines) at this scale, as Python
+        integers, for `_small_path_facts`."""
+        hit = self._lines.get(scale)
+        if hit is None:
+            obstacles = [_edge_lines(o, scale) for o in self.problem.obstacles]
+            vertices = [[(v[0].numerator * (scale // v[0].denominator),
+                          v[1].numerator * (scale // v[1].denominator)) for v in o.vertices]
+                        for o in self.problem.obstacles]
+            regions = [_edge_lines(r, scale) for r in (self.problem.init, self.problem.goal,
+                                                         self.problem.workspace)]
+            hit = (obstacles, vertices, regions)
+            if len(self._lines) > 8:
+                self._lines.clear()
+            self._lines[scale] = hit
+        return hit
 
     def max_abs(self, scale: int) -> int:
         if scale not in self._max_abs:
@@ -261,6 +300,68 @@ def _clip_midpoint(ax: int, ay: int, dx: int, dy: int, c0s: Sequence[int],
     return (Fraction(ax * td + tn * dx, den), Fraction(ay * td + tn * dy, den))
 
 
+# Below this many waypoint x edge evaluations, plain Python integers beat numpy's per-call
+# overhead (measured by tools/bench_checker.py: 5 x 3 runs ~3x faster in Python, 30 x 20 ~2x
+# faster in numpy).
+SMALL_PATH_WORK = 400
+
+
+def _inside(lines: Lines, x: int, y: int) -> bool:
+    for a, b, c in lines:
+        if a * x + b * y + c < 0:
+            return False
+    return True
+
+
+def _small_path_facts(cp: CompiledProblem, xs: list[int], ys: list[int], scale: int,
+                      workspace_check: bool) -> PathFacts:
+    """`path_facts` for a short path, with the same predicates on Python integers (exact at any
+    size): no padding, no matrices, no overflow bound to watch."""
+    obstacle_lines, obstacle_vertices, (init, goal, workspace) = cp.lines(scale)
+    n = len(xs)
+    starts_in_init = _inside(init, xs[0], ys[0])
+    ends_in_goal = _inside(goal, xs[-1], ys[-1])
+    inside_ws = [_inside(workspace, x, y) for x, y in zip(xs, ys, strict=True)] \
+        if workspace_check else [True] * n
+    # For waypoint i and obstacle j: cross(edge, w_i - v) for each edge of j, and a bit mask
+    # of the edges w_i is strictly outside (value < 0).
+    values: list[list[list[int]]] = []
+    outside: list[list[int]] = []
+    for x, y in zip(xs, ys, strict=True):
+        row_values, row_outside = [], []
+        for lines in obstacle_lines:
+            vals = [a * x + b * y + c for a, b, c in lines]
+            mask = 0
+            for k, v in enumerate(vals):
+                if v < 0:
+                    mask |= 1 << k
+            row_values.append(vals)
+            row_outside.append(mask)
+        values.append(row_values)
+        outside.append(row_outside)
+    first_point_collides = 0 in outside[0]  # inside (or on) every edge of some obstacle
+    hits: list[list[tuple[int, Point]]] = [[] for _ in range(max(n - 1, 1))]
+    if n == 1:
+        point = (Fraction(xs[0], scale), Fraction(ys[0], scale))
+        hits[0] = [(j, point) for j, mask in enumerate(outside[0]) if mask == 0]
+        return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
+    for s in range(n - 1):
+        ax, ay, bx, by = xs[s], ys[s], xs[s + 1], ys[s + 1]
+        la, lb, lc = ay - by, bx - ax, ax * by - ay * bx  # the line ab: (a, 1) x (b, 1)
+        out_a, out_b = outside[s], outside[s + 1]
+        for j in range(len(obstacle_lines)):
+            if out_a[j] & out_b[j]:  # edge axis: both ends strictly outside one edge
+                continue
+            # Segment axis: every vertex strictly on one side of the line ab.
+            sides = [la * vx + lb * vy + lc for vx, vy in obstacle_vertices[j]]
+            if min(sides) > 0 or max(sides) < 0:
+                continue
+            va, vb = values[s][j], values[s + 1][j]
+            c1 = [q - p for p, q in zip(va, vb, strict=True)]
+            hits[s].append((j, _clip_midpoint(ax, ay, bx - ax, by - ay, va, c1, scale)))
+    return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
+
+
 def path_facts(problem: Problem, path: Sequence[Point], workspace_check: bool) -> PathFacts:
     """The exact engine's primitive facts about `path` (see `assemble_verdict`)."""
     cp = compile_problem(problem)
@@ -269,6 +370,8 @@ def path_facts(problem: Problem, path: Sequence[Point], workspace_check: bool) -
     scale = math.lcm(cp.lcm, *{d for _, d in ratios})
     scaled = [num * (scale // d) for num, d in ratios]
     xs, ys = scaled[0::2], scaled[1::2]
+    if n * cp.edges_per_point <= SMALL_PATH_WORK:
+        return _small_path_facts(cp, xs, ys, scale, workspace_check)
     biggest = max(cp.max_abs(scale), max(scaled), -min(scaled))
     dtype: type = np.int64 if biggest < INT64_SAFE else object
     e, v = cp.fused(scale, dtype)
