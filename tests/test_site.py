@@ -8,6 +8,7 @@ import csv
 import json
 import shutil
 import urllib.request
+from fractions import Fraction
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
@@ -483,3 +484,15 @@ def test_error_and_parse_failure_episodes_render(tmp_path):
     assert "The provider failed" in wall.text and not wall.find("polyline", "proposal")
     board = json.loads((out / "leaderboard.json").read_text())
     assert board["runs"][0]["errors"] == 2
+
+
+@pytest.mark.parametrize("value, text", [
+    (Fraction(0), "0"), (Fraction(-1, 10**6), "0"), (Fraction(5, 10**5), "0"),  # half even: 0
+    (Fraction(15, 10**5), "0.0002"), (Fraction(-15, 10**5), "-0.0002"), (Fraction(1, 3), "0.3333"),
+    (Fraction(-2, 3), "-0.6667"), (Fraction(12345, 1), "12345"), (Fraction(-5, 2), "-2.5"),
+    ("2.50", "2.5"), (7, "7"), (Fraction(123456789, 10**4), "12345.6789"),
+])
+def test_map_coordinates_round_half_even_without_trailing_zeros(value, text):
+    from benchmark.site.formatting import coord
+
+    assert coord(value) == text

@@ -21,7 +21,13 @@ through every engine in the same process, so the ratios compare like with like:
 
 Targets (printed as met / not met, never asserted): a collision-free 30-segment path against 20
 obstacles checks in <= 300 us median with `exact`; `exact` >= 0.5x shapely's pairs/s; `exact`
->= 1000x the paper's encoding; the planner <= 50 ms median on `maze`.
+>= 1000x the paper's encoding; the planner <= 50 ms median on `maze`. Fixed costs (verdicts
+only with a 1-minute load below 0.5): a 5-segment path against 3 obstacles <= 30 us warm
+(median); a colliding 30 x 20 path <= 150 us; batch `hintbench check --paths-file F --json` >=
+10,000 lines/s on 10,000 lines of 10-waypoint paths spread over the 110 shipped handcrafted and
+random problems, output to a file.
+
+    python tools/bench_checker.py [--root DIR] [--quick] ...   (--root: see benchtargets.py)
 
 Timings are the best of a few repeats (per case, then the median over cases), with the garbage
 collector off inside timed regions. The machine is small and shared: expect +-30-40% noise.
@@ -43,8 +49,11 @@ from pathlib import Path
 from random import Random
 from typing import Any
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchtargets import Target, load, print_targets, use_root  # noqa: E402
+
+# `--root DIR` measures another checkout with this same workload (see tools/benchtargets.py).
+ROOT = use_root(sys.argv)
 
 import numpy as np  # noqa: E402
 
@@ -187,6 +196,54 @@ def zigzag_cases(rng: Random, n: int, *, collision_free: bool) -> list[Case]:
             continue
         cases.append((problem, path))
     return cases
+
+
+def small_cases(rng: Random, n: int) -> list[Case]:
+    """n cases of a 5-segment path against 3 obstacles in [0, 10]^2 (an LLM's usual answer)."""
+    init = box(Decimal("0.2"), Decimal("0.2"), Decimal("0.5"))
+    goal = box(Decimal("9.3"), Decimal("9.3"), Decimal("0.5"))
+    cases = []
+    for i in range(n):
+        obstacles = [rand_convex(rng, rng.uniform(2, 8), rng.uniform(2, 8), rng.uniform(0.4, 1.2))
+                     for _ in range(3)]
+        problem = make_problem(f"small-{i:04d}", obstacles, init, goal, 10, 10)
+        raw = [[rand_grid(rng, 0.25, 0.65), rand_grid(rng, 0.25, 0.65)]]
+        raw += [[rand_grid(rng, 0, 10), rand_grid(rng, 0, 10)] for _ in range(4)]
+        raw.append([rand_grid(rng, 9.35, 9.75), rand_grid(rng, 9.35, 9.75)])
+        cases.append((problem, to_path(raw)))
+    return cases
+
+
+def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7) -> tuple[float, float]:
+    """(lines/s, load before) of `hintbench check --paths-file F --json > file` on n_lines of
+    10-waypoint paths spread over the shipped handcrafted and random problems."""
+    import os
+    import subprocess
+    import tempfile
+
+    from benchmark.problems.suites import load_suite
+
+    problems = load_suite("handcrafted") + load_suite("random")
+    rng = Random(seed)
+    lines = []
+    for i in range(n_lines):
+        p = problems[i % len(problems)]
+        x0, x1, y0, y1 = (float(v) for v in p.workspace.bounds())
+        pts = [[round(x0 + rng.random() * (x1 - x0), 3), round(y0 + rng.random() * (y1 - y0), 3)]
+               for _ in range(10)]
+        lines.append(json.dumps({"problem": p.id, "path": pts}))
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "paths.jsonl", Path(tmp) / "verdicts.jsonl"
+        src.write_text("\n".join(lines) + "\n")
+        before = load()
+        t0 = time.perf_counter()
+        with dst.open("wb") as out:
+            subprocess.run([sys.executable, "-m", "benchmark", "check", "--paths-file", str(src),
+                            "--json"], stdout=out, check=True, cwd=ROOT,
+                           env={**os.environ, "PYTHONPATH": str(ROOT)})
+        wall = time.perf_counter() - t0
+        assert sum(1 for _ in dst.open()) == n_lines
+    return n_lines / wall, before
 
 
 def n_pairs(case: Case) -> int:
@@ -452,10 +509,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         figures["shapely_disagreements"] = len(examples)
         figures["shapely_disagreement_examples"] = examples[:10]
 
-    # 30 x 20 cases
+    # 5 x 3 cases (fixed cost) and 30 x 20 cases
+    log("exact: 5-segment x 3-obstacle paths ...")
+    small = small_cases(rng, n_zig)
+    warm_exact(small)
+    load_small = load()
+    t_small = time_each(check_exact, small, repeats * 2)
+    figures["small_5x3_median_us"] = median_us(t_small)
+    figures["small_5x3_load_before"] = load_small
     log("exact: 30-segment x 20-obstacle paths ...")
     t_free = time_each(check_exact, free, repeats * 2)
+    load_hit = load()
     t_hit = time_each(check_exact, hit, repeats * 2)
+    figures["colliding_30x20_load_before"] = load_hit
     hits_per_path = statistics.mean(len(check_exact(c).colliding_pairs()) for c in hit)
     figures["free_30x20_median_us"] = median_us(t_free)
     figures["colliding_30x20_median_us"] = median_us(t_hit)
@@ -617,9 +683,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"vs shipped z3 engine {opt(r_z3, '.0f')}x)")
     say(f"  (d) planner <= {TARGET_PLANNER_MS:.0f} ms median on maze: "
         f"{verdict_line(targets['planner_maze_le_50ms'])} ({opt(planner_ms, '.1f')} ms)")
+    log("batch check: 10,000 lines ...")
+    rate, load_batch = batch_lines_per_s(2_000 if quick else 10_000)
+    figures["batch_lines_per_s"], figures["batch_load_before"] = rate, load_batch
+    fixed = [
+        Target("exact check, 5 segments x 3 obstacles, warm (median)",
+               figures["small_5x3_median_us"], 30.0, "us", load_before=load_small),
+        Target("exact check, 30 x 20 colliding, with witnesses (median)",
+               figures["colliding_30x20_median_us"], 150.0, "us", load_before=load_hit),
+        Target("batch check --paths-file --json, 10-waypoint lines", rate, 10_000.0,
+               "lines/s", higher_is_better=True, load_before=load_batch),
+    ]
+    figures["fixed_cost_targets"] = [t.to_json() for t in fixed]
+    if args.json != "-":
+        print_targets(fixed, f"fixed costs ({ROOT})")
     for note in notes:
         say(f"note: {note}")
-    say(f"total wall time {figures['wall_s']:.1f} s")
+    say(f"total wall time {time.perf_counter() - t_start:.1f} s")
 
     if args.json:
         text = json.dumps(figures, indent=2, sort_keys=True)

@@ -1,137 +1,221 @@
 #!/usr/bin/env python3
-"""Benchmark of replaying and verifying the shipped recorded runs (cassettes/).
+"""Benchmark of verifying and replaying the shipped recorded runs (cassettes/).
 
-    python tools/bench_replay.py [RUN_FOLDER ...] [--jobs 2] [--json]
+    python tools/bench_replay.py [--root DIR] [--cassettes DIR] [--jobs 2] [--json]
 
-Prints the repository size of all shipped runs (target <= 25 MB), bytes per exchange (target
-<= 10 KB on average under the paper protocol), the wall time of `hintbench verify cassettes/`
-with --jobs workers (target <= 60 s on this 2-core machine), exchanges per second, and, from
-an instrumented in-process replay, how the time splits between response parsing, checking,
-hint building, prompt rendering, image drawing, and the model call (SDK + vcrpy playback) and
-cassette loading. Figures vary +-30% on a shared machine; run it when the machine is quiet.
+`--root` measures another checkout (see tools/benchtargets.py) on the same runs: by default
+this checkout's `cassettes/` and `transcribed/`. Every `hintbench verify` here gets a fresh,
+empty verification cache, so nothing is reused.
+
+Measured:
+* `hintbench verify` of every replayable run with --jobs 1 and --jobs N (default 2): wall time
+  and CPU time (the command and its workers);
+* an in-process replay of each run (one worker), with a timer around the model call (the SDK
+  plus vcrpy playback): per run its time and exchanges, from which a least-squares line gives
+  the fixed cost of a run and the cost of an exchange (the slope: seconds per 1,000
+  exchanges); the SDK + playback share per exchange, for the real model's runs (SmolLM2) apart
+  from the baselines, whose ten identical trials flatter any cache;
+* the transcribed runs' re-check (they are re-checked, not replayed), apart;
+* repository size and bytes per exchange.
+
+Targets: all shipped runs verified in <= 30 s with --jobs 2; --jobs 2 >= 1.6x faster than
+--jobs 1 at <= 1.15x its CPU; per-run fixed cost <= 0.2 s; SDK + playback <= 0.5 ms per
+exchange; the shipped runs <= 25 MB.
 """
 
 from __future__ import annotations
 
-import argparse
-import gzip
 import json
+import os
+import resource
 import subprocess
 import sys
+import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchtargets import HERE, Target, load, print_targets, use_root  # noqa: E402
+
+REAL_MODEL_PREFIX = "smollm2"
+
+
+def replayable(cassettes: Path) -> list[Path]:
+    out = []
+    for d in sorted(p for p in cassettes.iterdir() if (p / "run.json").is_file()):
+        doc = json.loads((d / "run.json").read_text())
+        if doc.get("status") == "complete" and "recording" in doc:
+            out.append(d)
+    return out
 
 
 def exchanges_of(folder: Path) -> int:
-    n = 0
-    for c in folder.glob("*/trial-*.json.gz"):
-        n += len(json.loads(gzip.decompress(c.read_bytes()))["interactions"])
-    return n
+    import gzip
+
+    return sum(len(json.loads(gzip.decompress(c.read_bytes()))["interactions"])
+               for c in folder.glob("*/trial-*.json.gz"))
 
 
-def bytes_of(folder: Path) -> int:
-    return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+def timed_command(root: Path, args: list[str]) -> tuple[float, float, float]:
+    """(wall s, CPU s of the command and its workers, load before) of `hintbench ARGS`."""
+    env = {**os.environ, "PYTHONPATH": str(root),
+           "HINTBENCH_CACHE_DIR": tempfile.mkdtemp(prefix="bench-cache-")}
+    before_load = load()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=root, env=env,
+                          capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stdout[-2000:] + proc.stderr[-2000:])
+        raise SystemExit(f"hintbench {' '.join(args[:2])} failed under {root}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, before_load
 
 
-def instrumented_replay(folders: list[Path]) -> dict[str, float]:
-    """Replay in this process with timers around each stage of the loop."""
-    import benchmark.cassettes as cassettes
-    import benchmark.loop as loop
+def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
+    """In this process (the measured checkout imported): replay each run with a timer around
+    the model call; re-check each transcribed run."""
     import benchmark.providers.openai_provider as oa
     from benchmark.recording import replay_run
 
-    spent: dict[str, float] = defaultdict(float)
+    spent = {"model": 0.0}
+    complete = oa.OpenAIModel.complete
 
-    def timed(name, fn):  # type: ignore[no-untyped-def]
-        def wrapper(*args, **kwargs):  # type: ignore[no-untyped-def]
-            t0 = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                spent[name] += time.perf_counter() - t0
-        return wrapper
+    def timed_complete(self, request):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+        try:
+            return complete(self, request)
+        finally:
+            spent["model"] += time.perf_counter() - t0
 
-    patches = [
-        (loop, "parse_response", "parsing"), (loop, "check_path", "checking"),
-        (loop, "build_hints", "hint building"), (loop, "_image", "image drawing"),
-        (loop, "render_feedback", "prompt rendering"), (loop, "render_initial", "prompt rendering"),
-        (oa.OpenAIModel, "complete", "model call (SDK + vcrpy playback)"),
-    ]
-    originals = [(obj, attr, getattr(obj, attr)) for obj, attr, _ in patches]
-    for obj, attr, name in patches:
-        setattr(obj, attr, timed(name, getattr(obj, attr)))
-    load = cassettes.HintbenchPersister.load_cassette
-    cassettes.HintbenchPersister.load_cassette = classmethod(  # type: ignore[method-assign]
-        timed("cassette loading", load.__func__))
-    t0 = time.perf_counter()
+    oa.OpenAIModel.complete = timed_complete  # type: ignore[method-assign]
+    replay_run(folders[0], out=None)  # warm: imports, SDK client, caches of the first run
+    runs = []
+    for folder in folders:
+        spent["model"] = 0.0
+        t0 = time.perf_counter()
+        replay_run(folder, out=None)
+        runs.append({"run": folder.name, "s": time.perf_counter() - t0,
+                     "model_s": spent["model"], "exchanges": exchanges_of(folder)})
+    rechecks = []
     try:
-        for folder in folders:
-            replay_run(folder, out=None)
-    finally:
-        for obj, attr, fn in originals:
-            setattr(obj, attr, fn)
-        cassettes.HintbenchPersister.load_cassette = load  # type: ignore[method-assign]
-    spent["total"] = time.perf_counter() - t0
-    return dict(spent)
+        from benchmark.site.collect import recheck_transcribed
+    except ImportError:  # a checkout from before transcribed runs
+        recheck_transcribed = None
+    for folder in transcribed if recheck_transcribed else []:
+        doc = json.loads((folder / "run.json").read_text())
+        t0 = time.perf_counter()
+        failure = recheck_transcribed(folder, doc)
+        rechecks.append({"run": folder.name, "s": time.perf_counter() - t0,
+                         "ok": failure is None})
+    return {"runs": runs, "rechecks": rechecks}
 
 
-def main() -> int:
+def fit(points: list[tuple[float, float]]) -> tuple[float, float]:
+    """Least squares y = a + b x: (a, b)."""
+    n = len(points)
+    mx = sum(x for x, _ in points) / n
+    my = sum(y for _, y in points) / n
+    sxx = sum((x - mx) ** 2 for x, _ in points)
+    b = sum((x - mx) * (y - my) for x, y in points) / sxx if sxx else 0.0
+    return my - b * mx, b
+
+
+def main(argv: list[str]) -> int:
+    root = use_root(argv)
+    import argparse
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("folders", nargs="*")
+    ap.add_argument("--cassettes", type=Path, default=HERE / "cassettes")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", action="store_true")
-    args = ap.parse_args()
-    folders = [Path(f) for f in args.folders] or sorted(
-        d for d in (ROOT / "cassettes").iterdir() if (d / "run.json").is_file())
-    per_run = []
-    for f in folders:
-        doc = json.loads((f / "run.json").read_text())
-        per_run.append({"run": f.name, "protocol": doc["config"]["protocol"],
-                        "bytes": bytes_of(f), "exchanges": exchanges_of(f),
-                        "files": sum(1 for p in f.rglob("*") if p.is_file())})
-    total_bytes = sum(r["bytes"] for r in per_run)
-    total_ex = sum(r["exchanges"] for r in per_run)
-    paper = [r for r in per_run if r["protocol"] == "paper"]
-    per_ex_paper = sum(r["bytes"] for r in paper) / max(1, sum(r["exchanges"] for r in paper))
-
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "benchmark", "verify", *map(str, folders),
-                           "--jobs", str(args.jobs)], capture_output=True, text=True, cwd=ROOT)
-    verify_s = time.perf_counter() - t0
-    if proc.returncode != 0:
-        print(proc.stderr, file=sys.stderr)
-        return 1
-    split = instrumented_replay(folders)
-    figures = {"runs": per_run, "total_bytes": total_bytes, "total_exchanges": total_ex,
-               "bytes_per_exchange_paper": per_ex_paper, "verify_wall_s": verify_s,
-               "verify_jobs": args.jobs, "exchanges_per_s": total_ex / verify_s,
-               "replay_split_s": split}
-    if args.json:
-        print(json.dumps(figures, indent=2, sort_keys=True))
+    ap.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    folders = replayable(args.cassettes)
+    transcribed_dir = args.cassettes.parent / "transcribed"
+    transcribed = sorted(p for p in transcribed_dir.glob("*") if (p / "run.json").is_file()) \
+        if transcribed_dir.is_dir() else []
+    if args.inner:
+        print(json.dumps(inner(folders, transcribed)))
         return 0
-    print(f"{'run':40s} {'protocol':8s} {'exchanges':>9s} {'files':>6s} {'bytes':>10s} {'B/exch':>7s}")
-    for r in per_run:
-        print(f"{r['run']:40s} {r['protocol']:8s} {r['exchanges']:9d} {r['files']:6d} "
-              f"{r['bytes']:10d} {r['bytes'] // max(1, r['exchanges']):7d}")
-    print(f"\nall shipped runs: {total_bytes / 1e6:.2f} MB (target <= 25 MB: "
-          f"{'met' if total_bytes <= 25e6 else 'NOT met'}), {total_ex} exchanges")
-    print(f"bytes per exchange, paper protocol: {per_ex_paper / 1e3:.2f} KB (target <= 10 KB: "
-          f"{'met' if per_ex_paper <= 10e3 else 'NOT met'})")
-    print(f"hintbench verify (all runs, --jobs {args.jobs}): {verify_s:.1f} s (target <= 60 s: "
-          f"{'met' if verify_s <= 60 else 'NOT met'}); {total_ex / verify_s:.0f} exchanges/s")
-    total = split.pop("total")
-    print(f"\nin-process replay, one worker: {total:.1f} s; where the time goes:")
-    for name, s in sorted(split.items(), key=lambda kv: -kv[1]):
-        print(f"  {name:36s} {s:6.2f} s  {100 * s / total:5.1f}%")
-    rest = total - sum(v for k, v in split.items() if k != "prompt rendering") - \
-        split.get("prompt rendering", 0)
-    print(f"  {'other (loop, verdict JSON, files)':36s} {rest:6.2f} s  {100 * rest / total:5.1f}%")
+
+    sizes = {f.name: sum(p.stat().st_size for p in f.rglob("*") if p.is_file()) for f in folders}
+    exchanges = {f.name: exchanges_of(f) for f in folders}
+    total_ex = sum(exchanges.values())
+    names = [str(f) for f in folders]
+    wall1, cpu1, load1 = timed_command(root, ["verify", *names, "--jobs", "1"])
+    walln, cpun, loadn = timed_command(root, ["verify", *names, "--jobs", str(args.jobs)])
+
+    env = {**os.environ, "HINTBENCH_CACHE_DIR": tempfile.mkdtemp(prefix="bench-cache-")}
+    load_inner = load()
+    proc = subprocess.run([sys.executable, __file__, "--root", str(root), "--cassettes",
+                           str(args.cassettes), "--inner"], capture_output=True, text=True,
+                          env=env)
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stderr[-3000:])
+        return 1
+    measured = json.loads(proc.stdout.strip().splitlines()[-1])
+    runs = measured["runs"]
+    fixed, per_exchange = fit([(r["exchanges"], r["s"]) for r in runs])
+    real = [r for r in runs if r["run"].startswith(REAL_MODEL_PREFIX)]
+    base = [r for r in runs if not r["run"].startswith(REAL_MODEL_PREFIX)]
+
+    def per_ex(rows: list[dict], key: str) -> float:  # type: ignore[type-arg]
+        n = sum(r["exchanges"] for r in rows)
+        return 1000 * sum(r[key] for r in rows) / n if n else 0.0
+
+    figures = {
+        "root": str(root), "runs": len(folders), "exchanges": total_ex,
+        "bytes": sum(sizes.values()),
+        "verify_jobs1": {"wall_s": wall1, "cpu_s": cpu1, "load_before": load1},
+        f"verify_jobs{args.jobs}": {"wall_s": walln, "cpu_s": cpun, "load_before": loadn},
+        "per_run": runs, "fixed_s_per_run": fixed, "s_per_1000_exchanges": 1000 * per_exchange,
+        "sdk_playback_ms_per_exchange": {"real_model": per_ex(real, "model_s"),
+                                         "baselines": per_ex(base, "model_s")},
+        "total_ms_per_exchange": {"real_model": per_ex(real, "s"), "baselines": per_ex(base, "s")},
+        "transcribed_rechecks": measured["rechecks"],
+    }
+    targets = [
+        Target(f"verify all {len(folders)} runs, --jobs {args.jobs} (wall)", walln, 30.0, "s",
+               load_before=loadn),
+        Target(f"--jobs {args.jobs} speed-up over --jobs 1 (wall)", wall1 / walln, 1.6, "x",
+               higher_is_better=True, load_before=max(load1, loadn)),
+        Target(f"--jobs {args.jobs} CPU over --jobs 1 CPU", cpun / cpu1, 1.15, "x",
+               load_before=max(load1, loadn)),
+        Target("fixed cost of a run (least-squares intercept)", fixed, 0.2, "s",
+               load_before=load_inner),
+        Target("SDK + playback per exchange, all runs", per_ex(runs, "model_s"), 0.5, "ms",
+               load_before=load_inner),
+        Target("shipped runs' size", sum(sizes.values()) / 1e6, 25.0, "MB"),
+    ]
+    figures["targets"] = [t.to_json() for t in targets]
+    if args.json:
+        print(json.dumps(figures, indent=1, sort_keys=True))
+        return 0
+    print(f"measuring {root}: {len(folders)} replayable runs, {total_ex:,} exchanges, "
+          f"{sum(sizes.values()) / 1e6:.2f} MB")
+    print(f"\n{'run':44} {'exchanges':>9} {'replay s':>9} {'SDK+vcr ms/ex':>14} {'ms/ex':>7}")
+    for r in runs:
+        print(f"{r['run']:44} {r['exchanges']:9,} {r['s']:9.2f} "
+              f"{1000 * r['model_s'] / max(1, r['exchanges']):14.2f} "
+              f"{1000 * r['s'] / max(1, r['exchanges']):7.2f}")
+    print(f"\nverify --jobs 1: {wall1:.1f} s wall, {cpu1:.1f} s CPU (load before {load1:.2f})")
+    print(f"verify --jobs {args.jobs}: {walln:.1f} s wall, {cpun:.1f} s CPU "
+          f"(load before {loadn:.2f})")
+    print(f"replay cost: {fixed:.3f} s per run + {1000 * per_exchange:.2f} s per 1,000 exchanges "
+          f"(one worker, in process)")
+    for label, key in (("SmolLM2 (real model)", "real_model"), ("baselines", "baselines")):
+        print(f"  {label:22} SDK + playback "
+              f"{figures['sdk_playback_ms_per_exchange'][key]:.2f} ms/exchange, everything "
+              f"{figures['total_ms_per_exchange'][key]:.2f} ms/exchange")
+    for r in measured["rechecks"]:
+        print(f"transcribed {r['run']}: re-checked in {r['s']:.2f} s "
+              f"({'passes' if r['ok'] else 'FAILS'})")
+    print_targets(targets)
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))

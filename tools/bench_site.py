@@ -1,97 +1,136 @@
 #!/usr/bin/env python3
-"""Benchmark the site build on every shipped run (cassettes/).
+"""Benchmark the site build on every shipped run (cassettes/ and transcribed/).
 
-    python tools/bench_site.py [--out DIR] [--repeats N] [--json]
+    python tools/bench_site.py [--root DIR] [--out DIR] [--repeats N] [--jobs 2] [--json]
 
-First it makes sure every shipped run is verified (the verification cache holds a pass, or the
-run is verified now; that first collect is timed separately). Then it builds the whole site
-`--repeats` times (default 2) and reports the best build time, the size of index.html and the
-median (and largest) episode page.
+`--root` measures another checkout on the same runs (see tools/benchtargets.py).
 
-Targets (printed as met / not met, never asserted): build <= 20 s, index <= 300 KB, median
-episode page <= 100 KB. The machine is small and shared: expect +-30% noise on the time.
+Measured, each with a fresh verification cache where a cache would change the figure:
+* `hintbench verify` of the shipped runs (--jobs N) and a cold `hintbench site build` (--jobs N,
+  empty cache: it verifies every run itself); the cold build's cost over verify's;
+* the warm build, in process: collect (hash every run, find its cache entry) plus writing every
+  page, best of --repeats (default 2); how often the map background was built per problem;
+* the size of index.html and the median (and largest) episode page.
+
+Targets: warm build <= 3 s; cold build <= verify + 10 s; the map background built once per
+problem; index <= 300 KB; median episode page <= 100 KB. Verdicts on times need a 1-minute load
+below 0.5 before the measurement.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchtargets import HERE, Target, load, print_targets, use_root  # noqa: E402
 
-from benchmark.site.build import build_site  # noqa: E402
-from benchmark.site.collect import collect_runs, find_run_paths  # noqa: E402
-
-TARGET_BUILD_S = 20.0
-TARGET_INDEX_KB = 300.0
-TARGET_EPISODE_KB = 100.0
+ROOT = use_root(sys.argv)
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument("--out", type=Path, default=ROOT / "_site")
-    parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
-    args = parser.parse_args()
-
-    paths = find_run_paths([ROOT / "cassettes"]) if (ROOT / "cassettes").is_dir() else []
-    if not paths:
-        print("no shipped runs under cassettes/", file=sys.stderr)
-        return 1
+def command(args: list[str], cache: str) -> tuple[float, float]:
+    """(wall s, load before) of `hintbench ARGS` under the measured checkout."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "HINTBENCH_CACHE_DIR": cache}
+    before = load()
     t0 = time.perf_counter()
-    sources = collect_runs(paths, log=lambda m: print(m, file=sys.stderr))
-    first_replay_s = time.perf_counter() - t0
+    proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stdout[-2000:] + proc.stderr[-2000:])
+        raise SystemExit(f"hintbench {args[0]} failed under {ROOT}")
+    return time.perf_counter() - t0, before
 
-    times = []
+
+def main(argv: list[str]) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument("--out", type=Path, default=Path(tempfile.mkdtemp(prefix="bench-site-")))
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    args = parser.parse_args(argv)
+    sources = [str(HERE / "cassettes"), str(HERE / "transcribed")]
+
+    verify_s, verify_load = command(["verify", sources[0], "--jobs", str(args.jobs)],
+                                    tempfile.mkdtemp(prefix="bench-cache-"))
+    cache = tempfile.mkdtemp(prefix="bench-cache-")
+    cold_s, cold_load = command(["site", "build", "--runs", sources[0], "--runs", sources[1],
+                                 "--out", str(args.out / "cold"), "--jobs", str(args.jobs),
+                                 "--quiet"], cache)
+
+    # Warm builds in this process, with the cache the cold build filled.
+    os.environ["HINTBENCH_CACHE_DIR"] = cache
+    from benchmark.site import svg
+    from benchmark.site.build import build_site
+    from benchmark.site.collect import collect_runs, find_run_paths
+
+    paths = find_run_paths([Path(s) for s in sources])
+    built: dict[str, int] = {}
+    inner = getattr(svg, "_base_defs", None)
+    if inner is not None:  # count background builds per problem (checkouts that have it)
+        def counting(problem):  # type: ignore[no-untyped-def]
+            built[problem.id] = built.get(problem.id, 0) + 1
+            return inner(problem)
+
+        svg._base_defs = counting
+    times, loads = [], []
+    report = None
     for _ in range(max(1, args.repeats)):
+        built.clear()
+        if hasattr(svg, "_BASE_CACHE"):
+            svg._BASE_CACHE.clear()
+        loads.append(load())
         t0 = time.perf_counter()
-        # Collecting again is part of a build (hashing every run, finding its cache entry).
-        sources = collect_runs(paths)
-        report = build_site(sources, args.out)
+        found = collect_runs(paths)
+        report = build_site(found, args.out / "warm")
         times.append(time.perf_counter() - t0)
-
-    index_kb = (args.out / "index.html").stat().st_size / 1000
-    episodes = [p.stat().st_size / 1000 for p in args.out.glob("runs/*/*/trial-*.html")]
+    assert report is not None
+    out = args.out / "warm"
+    index_kb = (out / "index.html").stat().st_size / 1000
+    episodes = [p.stat().st_size / 1000 for p in out.glob("runs/*/*/trial-*.html")]
+    best = min(range(len(times)), key=times.__getitem__)
     figures = {
-        "runs": report.runs, "episode_pages": report.episodes, "problems": report.problems,
-        "comparisons": report.comparisons,
-        "pages": sum(1 for _ in args.out.rglob("*.html")),
-        "site_mb": round(sum(p.stat().st_size for p in args.out.rglob("*") if p.is_file())
-                         / 1e6, 1),
-        "collect_and_first_replay_s": round(first_replay_s, 2),
-        "build_s": round(min(times), 2), "build_s_all": [round(t, 2) for t in times],
-        "index_kb": round(index_kb, 1),
-        "episode_median_kb": round(statistics.median(episodes), 1) if episodes else None,
-        "episode_max_kb": round(max(episodes), 1) if episodes else None,
+        "root": str(ROOT), "runs": report.runs, "episode_pages": report.episodes,
+        "problems": report.problems, "pages": sum(1 for _ in out.rglob("*.html")),
+        "verify_s": verify_s, "cold_build_s": cold_s, "warm_build_s": times[best],
+        "warm_build_s_all": times, "index_kb": index_kb,
+        "episode_median_kb": statistics.median(episodes) if episodes else None,
+        "episode_max_kb": max(episodes) if episodes else None,
+        "background_builds_per_problem": (max(built.values()) if built else None),
     }
+    targets = [
+        Target("warm site build (collect + every page)", times[best], 3.0, "s",
+               load_before=loads[best]),
+        Target("cold site build over verify", cold_s - verify_s, 10.0, "s",
+               load_before=max(verify_load, cold_load)),
+        Target("index.html", index_kb, 300.0, "KB"),
+        Target("median episode page", figures["episode_median_kb"] or 0.0, 100.0, "KB"),
+    ]
+    if built:
+        targets.append(Target("map background builds per problem", max(built.values()), 1.0,
+                              "builds"))
+    figures["targets"] = [t.to_json() for t in targets]
     if args.json:
         print(json.dumps(figures, indent=1, sort_keys=True))
         return 0
-
-    def verdict(ok: bool) -> str:
-        return "met" if ok else "NOT met"
-
-    print(f"{figures['runs']} runs, {figures['episode_pages']} episode pages, "
-          f"{figures['problems']} problem pages, {figures['comparisons']} comparisons, "
-          f"{figures['pages']} pages, {figures['site_mb']} MB")
-    print(f"first collect (verifies what the cache lacks, not counted): "
-          f"{figures['collect_and_first_replay_s']} s")
-    print(f"build (best of {len(times)}): {figures['build_s']} s  "
-          f"[target <= {TARGET_BUILD_S:.0f} s: {verdict(min(times) <= TARGET_BUILD_S)}]")
-    print(f"index.html: {figures['index_kb']} KB  "
-          f"[target <= {TARGET_INDEX_KB:.0f} KB: {verdict(index_kb <= TARGET_INDEX_KB)}]")
-    if episodes:
-        median = statistics.median(episodes)
-        print(f"episode pages: median {figures['episode_median_kb']} KB, largest "
-              f"{figures['episode_max_kb']} KB  [target median <= {TARGET_EPISODE_KB:.0f} KB: "
-              f"{verdict(median <= TARGET_EPISODE_KB)}]")
+    print(f"measuring {ROOT}: {report.runs} runs, {report.episodes} episode pages, "
+          f"{report.problems} problem pages, {figures['pages']} pages")
+    print(f"verify --jobs {args.jobs}: {verify_s:.1f} s; cold site build --jobs {args.jobs}: "
+          f"{cold_s:.1f} s; warm builds: {', '.join(f'{t:.2f}' for t in times)} s")
+    if built:
+        print(f"map backgrounds built: {sum(built.values())} for {len(built)} problems")
+    else:
+        print("map backgrounds: this checkout builds them inside each page (not counted)")
+    print_targets(targets)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main(sys.argv[1:]))

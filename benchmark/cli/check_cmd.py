@@ -81,8 +81,29 @@ def _problem_of(line: str) -> Any:
     return ref if isinstance(ref, str) else None
 
 
-def _batch(fh: BinaryIO, engine: str, workspace_check: bool) -> None:
+def _batch(fh: BinaryIO, engine: str, workspace_check: bool, *, interactive: bool) -> None:
+    """One JSON line out per line in. Reading stdin (`interactive`), each line is flushed as it
+    is answered, for a caller that waits for it; reading a file, output is buffered (flushing
+    every line cost more than checking it) and flushed every 256 lines and at the end."""
     cache: dict[str, Any] = {}
+    out_stream = click.get_text_stream("stdout")
+    written = 0
+
+    def emit(out: dict[str, Any]) -> None:
+        nonlocal written
+        out_stream.write(json.dumps(out, sort_keys=True) + "\n")
+        written += 1
+        if interactive or written % 256 == 0:
+            out_stream.flush()
+
+    try:
+        _batch_lines(fh, engine, workspace_check, cache, emit)
+    finally:
+        out_stream.flush()
+
+
+def _batch_lines(fh: BinaryIO, engine: str, workspace_check: bool, cache: dict[str, Any],
+                 emit: Any) -> None:
     with fh:
         for lineno, raw, length in _lines(fh):
             out: dict[str, Any]
@@ -90,7 +111,7 @@ def _batch(fh: BinaryIO, engine: str, workspace_check: bool) -> None:
                 out = {"problem": None, "line": lineno,
                        "error": f"the line is {length:,} bytes; at most "
                                 f"{MAX_PATHS_LINE_BYTES:,} are read"}
-                click.echo(json.dumps(out, sort_keys=True))
+                emit(out)
                 continue
             if not raw.strip():
                 continue  # blank lines are skipped, so files may end with one
@@ -119,7 +140,7 @@ def _batch(fh: BinaryIO, engine: str, workspace_check: bool) -> None:
                 out = {"problem": problem_ref, "engine": engine, **verdict.to_json()}
             except (HintbenchError, NumberError, ValueError) as exc:
                 out = {"problem": problem_ref, "line": lineno, "error": str(exc)}
-            click.echo(json.dumps(out, sort_keys=True))
+            emit(out)
 
 
 @click.command()
@@ -151,7 +172,7 @@ def check(problem: str | None, path_text: str | None, paths_file: str | None, en
         if not as_json:
             fh.close()
             raise BadInputError("batch mode prints JSON lines; add --json")
-        _batch(fh, engine, workspace_check)
+        _batch(fh, engine, workspace_check, interactive=paths_file == "-")
         return
     if problem is None or path_text is None:
         raise BadInputError("give PROBLEM and --path '[[x, y], ...]' (or --paths-file F --json)")

@@ -104,7 +104,8 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
     else:
         raise NumberError(f"{clip(value, quote=True)} is not a number")
     if bounded:
-        if abs(result) > MAX_ABS_COORDINATE:
+        # |n/d| > M exactly when |n| > M*d (d > 0): integers, cheaper than comparing Fractions.
+        if abs(result.numerator) > MAX_ABS_COORDINATE.numerator * result.denominator:
             raise NumberError(f"{clip(format_exact(result))} is beyond the limit |x| <= 1e6")
         if digits is not None and digits > MAX_SIGNIFICANT_DIGITS:
             raise NumberError(

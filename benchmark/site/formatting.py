@@ -6,8 +6,9 @@ through `%g` or locale-dependent formatting, so two builds of the same runs matc
 
 from __future__ import annotations
 
+import functools
 import re
-from decimal import ROUND_HALF_EVEN, ROUND_HALF_UP, Decimal
+from decimal import ROUND_HALF_UP, Decimal
 from fractions import Fraction
 
 __all__ = ["fixed", "percent", "interval", "coord", "count", "slug", "p_value", "p_relation"]
@@ -49,12 +50,22 @@ def interval(bounds: list[float] | tuple[float, float] | None, digits: int = 1) 
 def coord(x: Fraction | int | str, digits: int = 4) -> str:
     """A map coordinate for SVG: at most `digits` decimals (half even), no trailing zeros,
     no exponent, and never "-0"."""
-    value = x if isinstance(x, Fraction) else Fraction(str(x))
-    d = _decimal(value).quantize(Decimal(1).scaleb(-digits), rounding=ROUND_HALF_EVEN)
-    text = format(d, "f")
-    if "." in text:
-        text = text.rstrip("0").rstrip(".")
-    return "0" if text in ("-0", "") else text
+    return _coord(x if isinstance(x, Fraction) else Fraction(str(x)), digits)
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _coord(value: Fraction, digits: int) -> str:
+    # Exact integer rounding (round() of a Fraction is half even), cached: a site writes the
+    # same few thousand coordinates hundreds of thousands of times.
+    scale = 10**digits
+    q = round(value * scale)
+    if q == 0:
+        return "0"
+    whole, frac = divmod(abs(q), scale)
+    sign = "-" if q < 0 else ""
+    if not frac:
+        return f"{sign}{whole}"
+    return f"{sign}{whole}." + f"{frac:0{digits}d}".rstrip("0")
 
 
 def count(n: int | None) -> str:

@@ -105,8 +105,23 @@ def _centroid(vertices: Sequence[Point]) -> Point:
             sum((v[1] for v in vertices), Fraction(0)) / n)
 
 
+_BASE_CACHE: dict[int, tuple[Problem, Markup]] = {}
+
+
 def base_defs(problem: Problem) -> Markup:
-    """The hidden `<svg>` that defines the problem's base map, once per page."""
+    """The hidden `<svg>` that defines the problem's base map, once per page; built once per
+    problem per build (the cache holds the problem, so its id cannot be reused)."""
+    hit = _BASE_CACHE.get(id(problem))
+    if hit is not None and hit[0] is problem:
+        return hit[1]
+    markup = _base_defs(problem)
+    if len(_BASE_CACHE) > 4096:
+        _BASE_CACHE.clear()
+    _BASE_CACHE[id(problem)] = (problem, markup)
+    return markup
+
+
+def _base_defs(problem: Problem) -> Markup:
     f = frame(problem)
     parts = [f'<polygon class="ws" points="{_points(problem.workspace.vertices)}"/>',
              _grid(problem),
