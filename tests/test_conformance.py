@@ -107,10 +107,14 @@ def test_reference_location_is_resolvable():
 
 
 @needs_reference
-def test_episodes_with_geometry_are_exactly_those_whose_problem_was_recovered():
+def test_episodes_with_geometry_are_exactly_those_whose_problem_file_was_published():
+    # The sample's flag predates the problems recovered from the run prompts: it says whether
+    # the problem is among paper_random.json's 63. Every sampled problem is shipped by now.
     keys = _problems_by_key()
     for ep in EPISODES:
-        assert ep["geometry_available"] == (ep["problem"] in keys), ep["problem"]
+        from_file = ep["problem"] in keys and "recovered" not in keys[ep["problem"]].source
+        assert ep["geometry_available"] == from_file, ep["problem"]
+        assert ep["problem"] in keys, ep["problem"]
 
 
 @needs_reference

@@ -44,15 +44,20 @@ def browser():
         b.close()
 
 
-def _track_table(page, suite: str, standard: bool):  # type: ignore[no-untyped-def]
-    """The locator of a suite's standard (or first custom) track table."""
+def _track_table(page, suite: str, standard: bool,  # type: ignore[no-untyped-def]
+                 listing: str | None = None):
+    """The locator of a suite's standard track table, or of the custom track listing a run."""
     tracks = page.locator(f"#suite-{suite} div.track")
     for i in range(tracks.count()):
         track = tracks.nth(i)
         is_standard = "Standard track" in track.locator("h3").inner_text()
-        if is_standard == standard:
-            return track.locator("table.board")
-    raise AssertionError(f"no {'standard' if standard else 'custom'} track for {suite}")
+        if is_standard != standard:
+            continue
+        table = track.locator("table.board")
+        if listing is None or table.locator("tbody tr", has_text=listing).count():
+            return table
+    raise AssertionError(f"no {'standard' if standard else 'custom'} track for {suite}"
+                         + (f" listing {listing}" if listing else ""))
 
 
 def test_ranks_tracks_statuses_and_the_layout_at_1400px(site, browser, tmp_path):
@@ -76,8 +81,12 @@ def test_ranks_tracks_statuses_and_the_layout_at_1400px(site, browser, tmp_path)
     assert "failed verification" in tampered.inner_text()
     assert tampered.locator("td.col-tie").inner_text().strip() == ""
     # The custom track: its own table, its differences labelled, no tie group with the first.
-    custom = _track_table(page, "random", False)
+    custom = _track_table(page, "random", False, listing="acme-custom")
     assert custom.locator("tbody tr", has_text="acme-custom").count() == 1
+    assert custom.locator("tbody tr", has_text="acme-standard").count() == 0
+    # The json-answer run sits in a custom track of its own, apart from its text twin.
+    json_track = _track_table(page, "random", False, listing="acme-json")
+    assert json_track.locator("tbody tr", has_text="acme-custom").count() == 0
     differs = page.locator("#suite-random p.differs").all_inner_texts()
     assert any("feedback cap 40" in d and "workspace check off" in d for d in differs)
     # At 1400 px the status and tie-group cells are inside the window, with no sideways scroll.
