@@ -151,6 +151,38 @@ def test_int64_overflow_is_avoided_when_the_problem_is_large():
     assert ref.outside_workspace == ()
 
 
+@pytest.mark.parametrize(("end", "pairs"), [((F(2), F(3)), ((0, 0),)),
+                                             ((F(2) - F(1, 10**6), F(3)), ())])
+def test_a_segment_ending_on_the_obstacles_bounding_box_is_not_rejected_by_it(end, pairs):
+    """The short-path route first compares bounding boxes. A segment ending exactly on the
+    obstacle's leftmost vertex touches both the box and the obstacle (closed sets: a box test
+    with < and > the wrong way round, or <= for <, would drop it); a millionth short, it misses."""
+    spec, problem = build(SQUARE, GOAL, [[(2, 3), (4, 2), (4, 4)]])
+    ref = check_all(spec, problem, [(F(1, 2), F(3)), end])
+    assert ref.pairs == pairs
+
+
+def test_a_segment_inside_the_obstacles_box_but_clear_of_the_obstacle_is_clear():
+    """The box test only rejects; a pair that passes it still needs the separating-axis tests."""
+    spec, problem = build(SQUARE, GOAL, [[(2, 2), (6, 2), (2, 6)]])
+    ref = check_all(spec, problem, [(F(1, 2), F(1, 2)), (F(1, 2), F(7)), (F(11, 2), F(11, 2))])
+    assert ref.pairs == ()
+
+
+def test_regions_that_are_not_axis_aligned_rectangles_are_tested_by_their_edges():
+    """Init, goal and workspace that are rectangles are tested by comparisons; a diamond is not
+    a rectangle, and a point inside its bounding box but outside it is outside."""
+    diamond_init = [(0, -1), (1, 0), (0, 1), (-1, 0)]
+    diamond_ws = [(0, -30), (30, 0), (0, 30), (-30, 0)]
+    spec, problem = build(diamond_init, GOAL, [], workspace=diamond_ws)
+    inside = check_all(spec, problem, [(F(1, 2), F(1, 2)), (F(18), F(12))])
+    assert inside.starts_in_init and inside.outside_workspace == ()
+    outside = check_all(spec, problem, [(F(9, 10), F(9, 10)), (F(18), F(13)), (F(37, 2), F(37, 2))])
+    assert not outside.starts_in_init and outside.outside_workspace == (1, 2)
+    assert exact._as_box(problem.init, 1) is None and exact._as_box(problem.workspace, 1) is None
+    assert exact._as_box(problem.goal, 1) == (18, 19, 18, 19)
+
+
 @pytest.mark.parametrize("route", ["python", "arrays"])
 def test_no_obstacles_means_the_first_point_does_not_collide(route, monkeypatch):
     monkeypatch.setattr(exact, "SMALL_PATH_WORK", 10**9 if route == "python" else 0)

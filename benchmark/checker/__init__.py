@@ -18,6 +18,7 @@ from benchmark.limits import MAX_Z3_PAIRS
 from benchmark.problems.model import Problem
 
 ENGINES = ("exact", "z3")
+_EXACT_TYPES = frozenset((Fraction, int))
 
 
 def check_path(
@@ -31,9 +32,13 @@ def check_path(
     if not path:
         raise BadInputError("a path needs at least one waypoint")
     for w in path:
-        if not all(isinstance(c, Fraction | int) and not isinstance(c, bool) for c in w):
-            raise BadInputError("waypoints must be exact numbers (Fraction or int); read input "
-                                "with parse_path, never through binary floats")
+        # The exact types are tested first by identity (most waypoints): subclasses of
+        # Fraction or int other than bool are accepted too.
+        for c in w:
+            if type(c) not in _EXACT_TYPES and (isinstance(c, bool)
+                                                or not isinstance(c, Fraction | int)):
+                raise BadInputError("waypoints must be exact numbers (Fraction or int); read "
+                                    "input with parse_path, never through binary floats")
     if engine == "exact":
         from benchmark.checker.exact import path_facts
     elif engine == "z3":

@@ -166,6 +166,10 @@ class CompiledPolygons:
 
 
 Lines = list[tuple[int, int, int]]  # (a, b, c): a*x + b*y + c = cross(edge, p - v)
+Box = tuple[int, int, int, int]  # min x, max x, min y, max y (scaled integers)
+# What `_small_path_facts` reads: see CompiledProblem.lines.
+SmallTables = tuple[list[Lines], list[list[tuple[int, int]]], list[tuple[Lines, Box | None]],
+                    list[Box]]
 
 
 def _edge_lines(polygon: Polygon, scale: int) -> Lines:
@@ -190,25 +194,31 @@ class CompiledProblem:
         self.lcm = math.lcm(self.obstacles.lcm, self.regions.lcm)
         self._max_abs: dict[int, int] = {}
         self._fused: dict[object, tuple[np.ndarray, np.ndarray]] = {}
-        self._lines: dict[int, tuple[list[Lines], list[list[Point]], list[Lines]]] = {}
+        self._lines: dict[int, SmallTables] = {}
         # Column split of the fused edge matrix: obstacles first, then the three regions.
         self.n_obstacle_cols = self.obstacles.n_polygons * self.obstacles.width
         # Edge evaluations per waypoint: what the small-path test in `path_facts` weighs.
         self.edges_per_point = sum(len(p.vertices) for p in (*problem.obstacles, problem.init,
                                                               problem.goal, problem.workspace))
 
-    def lines(self, scale: int) -> tuple[list[Lines], list[list[Point]], list[Lines]]:
-        """(obstacle edge lines, obstacle vertices, region edge lines) at this scale, as Python
-        integers, for `_small_path_facts`."""
+    def lines(self, scale: int) -> SmallTables:
+        """(obstacle edge lines, obstacle vertices, (edge lines, box or None) of init, goal and
+        workspace, obstacle bounding boxes) at this scale, as Python integers, for
+        `_small_path_facts`."""
         hit = self._lines.get(scale)
         if hit is None:
-            obstacles = [_edge_lines(o, scale) for o in self.problem.obstacles]
+            problem = self.problem
+            obstacles = [_edge_lines(o, scale) for o in problem.obstacles]
             vertices = [[(v[0].numerator * (scale // v[0].denominator),
                           v[1].numerator * (scale // v[1].denominator)) for v in o.vertices]
-                        for o in self.problem.obstacles]
-            regions = [_edge_lines(r, scale) for r in (self.problem.init, self.problem.goal,
-                                                         self.problem.workspace)]
-            hit = (obstacles, vertices, regions)
+                        for o in problem.obstacles]
+            # An axis-aligned rectangle (the usual workspace, start and goal set) is tested by
+            # four comparisons instead of four edge products: the same closed set.
+            regions = [(_edge_lines(r, scale), _as_box(r, scale))
+                       for r in (problem.init, problem.goal, problem.workspace)]
+            boxes = [(min(x for x, _ in vs), max(x for x, _ in vs),
+                      min(y for _, y in vs), max(y for _, y in vs)) for vs in vertices]
+            hit = (obstacles, vertices, regions, boxes)
             if len(self._lines) > 8:
                 self._lines.clear()
             self._lines[scale] = hit
@@ -313,52 +323,76 @@ def _inside(lines: Lines, x: int, y: int) -> bool:
     return True
 
 
+def _as_box(polygon: Polygon, scale: int) -> Box | None:
+    """`polygon` as a scaled box if it is an axis-aligned rectangle, else None."""
+    pts = {(v[0].numerator * (scale // v[0].denominator),
+            v[1].numerator * (scale // v[1].denominator)) for v in polygon.vertices}
+    xs, ys = {x for x, _ in pts}, {y for _, y in pts}
+    if len(polygon.vertices) != 4 or len(xs) != 2 or len(ys) != 2 or len(pts) != 4:
+        return None
+    return (min(xs), max(xs), min(ys), max(ys))
+
+
+def _in_region(region: tuple[Lines, Box | None], x: int, y: int) -> bool:
+    lines, box = region
+    if box is None:
+        return _inside(lines, x, y)
+    return box[0] <= x <= box[1] and box[2] <= y <= box[3]
+
+
 def _small_path_facts(cp: CompiledProblem, xs: list[int], ys: list[int], scale: int,
                       workspace_check: bool) -> PathFacts:
     """`path_facts` for a short path, with the same predicates on Python integers (exact at any
-    size): no padding, no matrices, no overflow bound to watch."""
-    obstacle_lines, obstacle_vertices, (init, goal, workspace) = cp.lines(scale)
-    n = len(xs)
-    starts_in_init = _inside(init, xs[0], ys[0])
-    ends_in_goal = _inside(goal, xs[-1], ys[-1])
-    inside_ws = [_inside(workspace, x, y) for x, y in zip(xs, ys, strict=True)] \
+    size): no padding, no matrices, no overflow bound to watch.
+
+    A pair is first tested on the two coordinate axes (the obstacle's bounding box against the
+    segment's, a separating axis like the others, so no verdict changes); most pairs of an LLM's
+    path end there, and a waypoint's edge values are computed only for pairs that get past it.
+    """
+    obstacle_lines, obstacle_vertices, (init, goal, workspace), boxes = cp.lines(scale)
+    n, m = len(xs), len(obstacle_lines)
+    starts_in_init = _in_region(init, xs[0], ys[0])
+    ends_in_goal = _in_region(goal, xs[-1], ys[-1])
+    inside_ws = [_in_region(workspace, x, y) for x, y in zip(xs, ys, strict=True)] \
         if workspace_check else [True] * n
-    # For waypoint i and obstacle j: cross(edge, w_i - v) for each edge of j, and a bit mask
-    # of the edges w_i is strictly outside (value < 0).
-    values: list[list[list[int]]] = []
-    outside: list[list[int]] = []
-    for x, y in zip(xs, ys, strict=True):
-        row_values, row_outside = [], []
-        for lines in obstacle_lines:
-            vals = [a * x + b * y + c for a, b, c in lines]
-            mask = 0
-            for k, v in enumerate(vals):
-                if v < 0:
-                    mask |= 1 << k
-            row_values.append(vals)
-            row_outside.append(mask)
-        values.append(row_values)
-        outside.append(row_outside)
-    first_point_collides = 0 in outside[0]  # inside (or on) every edge of some obstacle
+    x0, y0 = xs[0], ys[0]
+    first_point_hits = [j for j, (lo_x, hi_x, lo_y, hi_y) in enumerate(boxes)
+                        if lo_x <= x0 <= hi_x and lo_y <= y0 <= hi_y
+                        and _inside(obstacle_lines[j], x0, y0)]
+    first_point_collides = bool(first_point_hits)
     hits: list[list[tuple[int, Point]]] = [[] for _ in range(max(n - 1, 1))]
     if n == 1:
-        point = (Fraction(xs[0], scale), Fraction(ys[0], scale))
-        hits[0] = [(j, point) for j, mask in enumerate(outside[0]) if mask == 0]
+        point = (Fraction(x0, scale), Fraction(y0, scale))
+        hits[0] = [(j, point) for j in first_point_hits]
         return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
+    # values[i][j]: cross(edge, w_i - v) for each edge of obstacle j (< 0: strictly outside).
+    values: list[list[list[int] | None]] = [[None] * m for _ in range(n)]
     for s in range(n - 1):
         ax, ay, bx, by = xs[s], ys[s], xs[s + 1], ys[s + 1]
-        la, lb, lc = ay - by, bx - ax, ax * by - ay * bx  # the line ab: (a, 1) x (b, 1)
-        out_a, out_b = outside[s], outside[s + 1]
-        for j in range(len(obstacle_lines)):
-            if out_a[j] & out_b[j]:  # edge axis: both ends strictly outside one edge
-                continue
-            # Segment axis: every vertex strictly on one side of the line ab.
-            sides = [la * vx + lb * vy + lc for vx, vy in obstacle_vertices[j]]
-            if min(sides) > 0 or max(sides) < 0:
-                continue
-            va, vb = values[s][j], values[s + 1][j]
-            c1 = [q - p for p, q in zip(va, vb, strict=True)]
-            hits[s].append((j, _clip_midpoint(ax, ay, bx - ax, by - ay, va, c1, scale)))
+        sx0, sx1 = (ax, bx) if ax <= bx else (bx, ax)
+        sy0, sy1 = (ay, by) if ay <= by else (by, ay)
+        row_a, row_b = values[s], values[s + 1]
+        for j, (lo_x, hi_x, lo_y, hi_y) in enumerate(boxes):
+            if sx1 < lo_x or sx0 > hi_x or sy1 < lo_y or sy0 > hi_y:
+                continue  # coordinate axes: the segment's box misses the obstacle's
+            lines = obstacle_lines[j]
+            va = row_a[j]
+            if va is None:
+                va = row_a[j] = [a * ax + b * ay + c for a, b, c in lines]
+            vb = row_b[j]
+            if vb is None:
+                vb = row_b[j] = [a * bx + b * by + c for a, b, c in lines]
+            for p, q in zip(va, vb, strict=True):
+                if p < 0 and q < 0:
+                    break  # edge axis: both ends strictly outside one edge
+            else:
+                # Segment axis: every vertex strictly on one side of the line ab.
+                la, lb, lc = ay - by, bx - ax, ax * by - ay * bx
+                sides = [la * vx + lb * vy + lc for vx, vy in obstacle_vertices[j]]
+                if min(sides) > 0 or max(sides) < 0:
+                    continue
+                c1 = [q - p for p, q in zip(va, vb, strict=True)]
+                hits[s].append((j, _clip_midpoint(ax, ay, bx - ax, by - ay, va, c1, scale)))
     return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
 
 

@@ -32,7 +32,8 @@ def cross(o: Point, a: Point, b: Point) -> Fraction:
 def signed_area2(vertices: Sequence[Point]) -> Fraction:
     """Twice the signed area (shoelace); positive for counter-clockwise order."""
     n = len(vertices)
-    return sum(  # type: ignore[return-value] - a sum of >= 3 Fractions is a Fraction
+    # A sum of >= 3 Fractions is a Fraction (sum starts from the int 0).
+    return sum(  # type: ignore[return-value]
         vertices[i][0] * vertices[(i + 1) % n][1] - vertices[(i + 1) % n][0] * vertices[i][1]
         for i in range(n)
     )
