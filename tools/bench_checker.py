@@ -22,7 +22,7 @@ through every engine in the same process, so the ratios compare like with like:
 Targets (printed as met / not met, never asserted): a collision-free 30-segment path against 20
 obstacles checks in <= 300 us median with `exact`; `exact` >= 0.5x shapely's pairs/s; `exact`
 >= 1000x the paper's encoding; the planner <= 50 ms median on `maze`. Fixed costs (verdicts
-only with a 1-minute load below 0.5): a 5-segment path against 3 obstacles <= 30 us warm
+only on a quiet machine, see benchtargets.py): a 5-segment path against 3 obstacles <= 30 us warm
 (median); a colliding 30 x 20 path <= 150 us; batch `hintbench check --paths-file F --json` >=
 10,000 lines/s on 10,000 lines of 10-waypoint paths spread over the 110 shipped handcrafted and
 random problems, output to a file.
@@ -50,7 +50,7 @@ from random import Random
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchtargets import Target, load, print_targets, use_root  # noqa: E402
+from benchtargets import OthersLoad, Target, print_targets, use_root  # noqa: E402
 
 # `--root DIR` measures another checkout with this same workload (see tools/benchtargets.py).
 ROOT = use_root(sys.argv)
@@ -215,7 +215,7 @@ def small_cases(rng: Random, n: int) -> list[Case]:
 
 
 def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7) -> tuple[float, float]:
-    """(lines/s, load before) of `hintbench check --paths-file F --json > file` on n_lines of
+    """(lines/s, others' load) of `hintbench check --paths-file F --json > file` on n_lines of
     10-waypoint paths spread over the shipped handcrafted and random problems."""
     import os
     import subprocess
@@ -235,15 +235,14 @@ def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7) -> tuple[float, floa
     with tempfile.TemporaryDirectory() as tmp:
         src, dst = Path(tmp) / "paths.jsonl", Path(tmp) / "verdicts.jsonl"
         src.write_text("\n".join(lines) + "\n")
-        before = load()
-        t0 = time.perf_counter()
-        with dst.open("wb") as out:
+        with OthersLoad() as quiet, dst.open("wb") as out:
+            t0 = time.perf_counter()
             subprocess.run([sys.executable, "-m", "benchmark", "check", "--paths-file", str(src),
                             "--json"], stdout=out, check=True, cwd=ROOT,
                            env={**os.environ, "PYTHONPATH": str(ROOT)})
-        wall = time.perf_counter() - t0
+            wall = time.perf_counter() - t0
         assert sum(1 for _ in dst.open()) == n_lines
-    return n_lines / wall, before
+    return n_lines / wall, quiet.value
 
 
 def n_pairs(case: Case) -> int:
@@ -513,15 +512,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     log("exact: 5-segment x 3-obstacle paths ...")
     small = small_cases(rng, n_zig)
     warm_exact(small)
-    load_small = load()
-    t_small = time_each(check_exact, small, repeats * 2)
+    with OthersLoad() as quiet:
+        t_small = time_each(check_exact, small, repeats * 2)
+    load_small = quiet.value
     figures["small_5x3_median_us"] = median_us(t_small)
-    figures["small_5x3_load_before"] = load_small
+    figures["small_5x3_others_load"] = load_small
     log("exact: 30-segment x 20-obstacle paths ...")
     t_free = time_each(check_exact, free, repeats * 2)
-    load_hit = load()
-    t_hit = time_each(check_exact, hit, repeats * 2)
-    figures["colliding_30x20_load_before"] = load_hit
+    with OthersLoad() as quiet:
+        t_hit = time_each(check_exact, hit, repeats * 2)
+    load_hit = quiet.value
+    figures["colliding_30x20_others_load"] = load_hit
     hits_per_path = statistics.mean(len(check_exact(c).colliding_pairs()) for c in hit)
     figures["free_30x20_median_us"] = median_us(t_free)
     figures["colliding_30x20_median_us"] = median_us(t_hit)
@@ -685,14 +686,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{verdict_line(targets['planner_maze_le_50ms'])} ({opt(planner_ms, '.1f')} ms)")
     log("batch check: 10,000 lines ...")
     rate, load_batch = batch_lines_per_s(2_000 if quick else 10_000)
-    figures["batch_lines_per_s"], figures["batch_load_before"] = rate, load_batch
+    figures["batch_lines_per_s"], figures["batch_others_load"] = rate, load_batch
     fixed = [
         Target("exact check, 5 segments x 3 obstacles, warm (median)",
-               figures["small_5x3_median_us"], 30.0, "us", load_before=load_small),
+               figures["small_5x3_median_us"], 30.0, "us", others_load=load_small),
         Target("exact check, 30 x 20 colliding, with witnesses (median)",
-               figures["colliding_30x20_median_us"], 150.0, "us", load_before=load_hit),
+               figures["colliding_30x20_median_us"], 150.0, "us", others_load=load_hit),
         Target("batch check --paths-file --json, 10-waypoint lines", rate, 10_000.0,
-               "lines/s", higher_is_better=True, load_before=load_batch),
+               "lines/s", higher_is_better=True, others_load=load_batch),
     ]
     figures["fixed_cost_targets"] = [t.to_json() for t in fixed]
     if args.json != "-":

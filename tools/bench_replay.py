@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchtargets import HERE, Target, load, print_targets, use_root  # noqa: E402
+from benchtargets import HERE, OthersLoad, Target, print_targets, use_root  # noqa: E402
 
 REAL_MODEL_PREFIX = "smollm2"
 
@@ -57,21 +57,21 @@ def exchanges_of(folder: Path) -> int:
 
 
 def timed_command(root: Path, args: list[str]) -> tuple[float, float, float]:
-    """(wall s, CPU s of the command and its workers, load before) of `hintbench ARGS`."""
+    """(wall s, CPU s of the command and its workers, others' load) of `hintbench ARGS`."""
     env = {**os.environ, "PYTHONPATH": str(root),
            "HINTBENCH_CACHE_DIR": tempfile.mkdtemp(prefix="bench-cache-")}
-    before_load = load()
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=root, env=env,
-                          capture_output=True, text=True)
-    wall = time.perf_counter() - t0
+    with OthersLoad() as quiet:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=root, env=env,
+                              capture_output=True, text=True)
+        wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         sys.stderr.write(proc.stdout[-2000:] + proc.stderr[-2000:])
         raise SystemExit(f"hintbench {' '.join(args[:2])} failed under {root}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu, before_load
+    return wall, cpu, quiet.value
 
 
 def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
@@ -149,10 +149,11 @@ def main(argv: list[str]) -> int:
     walln, cpun, loadn = timed_command(root, ["verify", *names, "--jobs", str(args.jobs)])
 
     env = {**os.environ, "HINTBENCH_CACHE_DIR": tempfile.mkdtemp(prefix="bench-cache-")}
-    load_inner = load()
-    proc = subprocess.run([sys.executable, __file__, "--root", str(root), "--cassettes",
-                           str(args.cassettes), "--inner"], capture_output=True, text=True,
-                          env=env)
+    with OthersLoad() as quiet:
+        proc = subprocess.run([sys.executable, __file__, "--root", str(root), "--cassettes",
+                               str(args.cassettes), "--inner"], capture_output=True, text=True,
+                              env=env)
+    load_inner = quiet.value
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr[-3000:])
         return 1
@@ -169,8 +170,8 @@ def main(argv: list[str]) -> int:
     figures = {
         "root": str(root), "runs": len(folders), "exchanges": total_ex,
         "bytes": sum(sizes.values()),
-        "verify_jobs1": {"wall_s": wall1, "cpu_s": cpu1, "load_before": load1},
-        f"verify_jobs{args.jobs}": {"wall_s": walln, "cpu_s": cpun, "load_before": loadn},
+        "verify_jobs1": {"wall_s": wall1, "cpu_s": cpu1, "others_load": load1},
+        f"verify_jobs{args.jobs}": {"wall_s": walln, "cpu_s": cpun, "others_load": loadn},
         "per_run": runs, "fixed_s_per_run": fixed, "s_per_1000_exchanges": 1000 * per_exchange,
         "sdk_playback_ms_per_exchange": {"real_model": per_ex(real, "model_s"),
                                          "baselines": per_ex(base, "model_s")},
@@ -179,15 +180,15 @@ def main(argv: list[str]) -> int:
     }
     targets = [
         Target(f"verify all {len(folders)} runs, --jobs {args.jobs} (wall)", walln, 30.0, "s",
-               load_before=loadn),
+               others_load=loadn),
         Target(f"--jobs {args.jobs} speed-up over --jobs 1 (wall)", wall1 / walln, 1.6, "x",
-               higher_is_better=True, load_before=max(load1, loadn)),
+               higher_is_better=True, others_load=max(load1, loadn)),
         Target(f"--jobs {args.jobs} CPU over --jobs 1 CPU", cpun / cpu1, 1.15, "x",
-               load_before=max(load1, loadn)),
+               others_load=max(load1, loadn)),
         Target("fixed cost of a run (least-squares intercept)", fixed, 0.2, "s",
-               load_before=load_inner),
+               others_load=load_inner),
         Target("SDK + playback per exchange, all runs", per_ex(runs, "model_s"), 0.5, "ms",
-               load_before=load_inner),
+               others_load=load_inner),
         Target("shipped runs' size", sum(sizes.values()) / 1e6, 25.0, "MB"),
     ]
     figures["targets"] = [t.to_json() for t in targets]

@@ -13,8 +13,8 @@ Measured, each with a fresh verification cache where a cache would change the fi
 * the size of index.html and the median (and largest) episode page.
 
 Targets: warm build <= 3 s; cold build <= verify + 10 s; the map background built once per
-problem; index <= 300 KB; median episode page <= 100 KB. Verdicts on times need a 1-minute load
-below 0.5 before the measurement.
+problem; index <= 300 KB; median episode page <= 100 KB. Verdicts on times need a quiet
+machine while they are measured (see tools/benchtargets.py).
 """
 
 from __future__ import annotations
@@ -29,22 +29,23 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchtargets import HERE, Target, load, print_targets, use_root  # noqa: E402
+from benchtargets import HERE, OthersLoad, Target, print_targets, use_root  # noqa: E402
 
 ROOT = use_root(sys.argv)
 
 
 def command(args: list[str], cache: str) -> tuple[float, float]:
-    """(wall s, load before) of `hintbench ARGS` under the measured checkout."""
+    """(wall s, others' load) of `hintbench ARGS` under the measured checkout."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), "HINTBENCH_CACHE_DIR": cache}
-    before = load()
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True)
+    with OthersLoad() as quiet:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=ROOT, env=env,
+                              capture_output=True, text=True)
+        wall = time.perf_counter() - t0
     if proc.returncode != 0:
         sys.stderr.write(proc.stdout[-2000:] + proc.stderr[-2000:])
         raise SystemExit(f"hintbench {args[0]} failed under {ROOT}")
-    return time.perf_counter() - t0, before
+    return wall, quiet.value
 
 
 def main(argv: list[str]) -> int:
@@ -86,11 +87,12 @@ def main(argv: list[str]) -> int:
         built.clear()
         if hasattr(svg, "_BASE_CACHE"):
             svg._BASE_CACHE.clear()
-        loads.append(load())
-        t0 = time.perf_counter()
-        found = collect_runs(paths)
-        report = build_site(found, args.out / "warm")
-        times.append(time.perf_counter() - t0)
+        with OthersLoad() as quiet:
+            t0 = time.perf_counter()
+            found = collect_runs(paths)
+            report = build_site(found, args.out / "warm")
+            times.append(time.perf_counter() - t0)
+        loads.append(quiet.value)
     assert report is not None
     out = args.out / "warm"
     index_kb = (out / "index.html").stat().st_size / 1000
@@ -107,9 +109,9 @@ def main(argv: list[str]) -> int:
     }
     targets = [
         Target("warm site build (collect + every page)", times[best], 3.0, "s",
-               load_before=loads[best]),
+               others_load=loads[best]),
         Target("cold site build over verify", cold_s - verify_s, 10.0, "s",
-               load_before=max(verify_load, cold_load)),
+               others_load=max(verify_load, cold_load)),
         Target("index.html", index_kb, 300.0, "KB"),
         Target("median episode page", figures["episode_median_kb"] or 0.0, 100.0, "KB"),
     ]

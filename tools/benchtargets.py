@@ -1,10 +1,14 @@
-"""What the benchmark scripts share: which checkout they measure, the load average, and how a
-target is reported.
+"""What the benchmark scripts share: which checkout they measure, how busy the machine was, and
+how a target is reported.
 
 A target is reported "met" or with its measured shortfall only when the machine was quiet
-before the measurement (1-minute load average below QUIET_LOAD); on a busy machine (these
-machines are small and shared) the figure is still printed, but the verdict is "not measured
-(load L)". Nothing here asserts: a benchmark prints, a reader judges.
+while it was measured: the other processes' CPU use during the measurement (all CPU time the
+kernel counted in /proc/stat, less this process's and its waited-for children's, over the wall
+time: in cores, like a load average) below QUIET_LOAD. The 1-minute load average cannot serve:
+a benchmark that has been busy for a minute raises it to about 1 by itself. On a busy machine
+(these machines are small and shared) the figure is still printed, but the verdict is "not
+measured (others' load L)". Nothing here asserts: a benchmark prints, a reader judges. Where
+/proc/stat is missing, the 1-minute load average before the measurement is used instead.
 
 `--root DIR` makes a script measure another checkout of hintbench (a worktree of an older
 commit, say) with the same workload and the same code of the script itself, so before/after
@@ -47,6 +51,54 @@ def load() -> float:
         return 0.0
 
 
+def _busy_seconds() -> float | None:
+    """CPU seconds the kernel has counted as busy on all CPUs since boot, or None."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+    except OSError:
+        return None
+    # cpu user nice system idle iowait irq softirq steal ...: all but idle and iowait.
+    ticks = [int(v) for v in fields[1:9]]
+    busy = ticks[0] + ticks[1] + ticks[2] + ticks[5] + ticks[6] + ticks[7]
+    return busy / os.sysconf("SC_CLK_TCK")
+
+
+def _own_seconds() -> float:
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+class OthersLoad:
+    """`with OthersLoad() as q: ...`: q.value is the other processes' CPU use during the block,
+    in cores (see the module docstring); the load average before it where /proc/stat is absent.
+    Children must have been waited for (subprocess.run, a shut-down pool) to count as ours."""
+
+    def __init__(self) -> None:
+        self.value = 0.0
+
+    def __enter__(self) -> OthersLoad:
+        import time
+
+        self._busy, self._own, self._t = _busy_seconds(), _own_seconds(), time.perf_counter()
+        self._load = load()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import time
+
+        wall = time.perf_counter() - self._t
+        busy = _busy_seconds()
+        if self._busy is None or busy is None or wall <= 0:
+            self.value = self._load
+            return
+        # Tick granularity (10 ms per CPU) makes short blocks noisy: never below zero.
+        others = (busy - self._busy) - (_own_seconds() - self._own)
+        self.value = max(0.0, others / wall)
+
+
 @dataclass
 class Target:
     name: str
@@ -54,15 +106,15 @@ class Target:
     limit: float
     unit: str
     higher_is_better: bool = False
-    load_before: float = 0.0
+    others_load: float = 0.0
 
     @property
     def ok(self) -> bool:
         return self.measured >= self.limit if self.higher_is_better else self.measured <= self.limit
 
     def verdict(self) -> str:
-        if self.load_before >= QUIET_LOAD:
-            return f"not measured (load {self.load_before:.2f})"
+        if self.others_load >= QUIET_LOAD:
+            return f"not measured (others' load {self.others_load:.2f})"
         if self.ok:
             return "met"
         if self.higher_is_better:
@@ -78,7 +130,7 @@ class Target:
     def to_json(self) -> dict[str, object]:
         return {"name": self.name, "measured": self.measured, "limit": self.limit,
                 "unit": self.unit, "higher_is_better": self.higher_is_better,
-                "load_before": self.load_before, "verdict": self.verdict()}
+                "others_load": self.others_load, "verdict": self.verdict()}
 
 
 def _num(x: float) -> str:
@@ -90,6 +142,7 @@ def _num(x: float) -> str:
 
 
 def print_targets(targets: list[Target], title: str = "targets") -> None:
-    print(f"\n{title} (a verdict needs a 1-minute load below {QUIET_LOAD} before the run):")
+    print(f"\n{title} (a verdict needs the other processes' load below {QUIET_LOAD} while it "
+          "was measured):")
     for t in targets:
         print("  " + t.line())
