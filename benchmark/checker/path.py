@@ -37,7 +37,10 @@ def parse_path(raw: Any, *, allow_strings: bool = False) -> tuple[Point, ...]:
         raise PathError(f"a path has at most {MAX_WAYPOINTS:,} waypoints (got {len(raw):,})")
     points = []
     for i, w in enumerate(raw):
-        if not (isinstance(w, Sequence) and not isinstance(w, (str, bytes)) and len(w) == 2):
+        # A list or tuple is tested by identity first: isinstance(w, Sequence) is an ABC check,
+        # slow enough to show in a batch check.
+        if not ((type(w) is list or type(w) is tuple or (
+                isinstance(w, Sequence) and not isinstance(w, (str, bytes)))) and len(w) == 2):
             raise PathError(f"waypoint {i + 1} is not an [x, y] pair")
         if not allow_strings and any(isinstance(c, str) for c in w):
             raise PathError(f"waypoint {i + 1}: {clip(w[0] if isinstance(w[0], str) else w[1], quote=True)} "

@@ -86,7 +86,7 @@ def _batch(fh: BinaryIO, engine: str, workspace_check: bool, *, interactive: boo
     is answered, for a caller that waits for it; reading a file, output is buffered (flushing
     every line cost more than checking it) and flushed every 256 lines and at the end."""
     cache: dict[str, Any] = {}
-    out_stream = click.get_text_stream("stdout")
+    out_stream = sys.stdout  # (click.get_text_stream is deprecated in click 8.2)
     written = 0
 
     def emit(out: dict[str, Any]) -> None:

@@ -70,9 +70,11 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
     Floats are refused: a binary float is not the decimal the user wrote. With `bounded`, the
     value must satisfy |x| <= 1e6 with at most 20 significant digits (the limits on paths).
     """
-    if isinstance(value, bool):
+    if type(value) is Decimal:  # what loads_exact gives: by far the most common, tested first
+        result, digits = _decimal_fraction(value)
+    elif isinstance(value, bool):
         raise NumberError(f"{value!r} is a boolean, not a number")
-    if isinstance(value, Fraction):
+    elif isinstance(value, Fraction):
         result = value
         digits = None
     elif isinstance(value, int):
@@ -81,18 +83,8 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
                               "integer digits)")
         result = Fraction(value)
         digits = None  # an int within the |x| <= 1e6 bound has at most 7 digits
-    elif isinstance(value, Decimal):
-        if not value.is_finite():
-            raise NumberError(f"{clip(value)} is not a finite number")
-        digits, places = _decimal_shape(value)
-        if digits == 0:
-            return Fraction(0)
-        if places > MAX_DECIMAL_PLACES:
-            raise NumberError(f"{clip(value)} has more than {MAX_DECIMAL_PLACES} decimal places")
-        if value.adjusted() > MAX_DECIMAL_EXPONENT:
-            raise NumberError(f"{clip(value)} is too large (more than {MAX_INTEGER_DIGITS} "
-                              "integer digits)")
-        result = Fraction(value)
+    elif isinstance(value, Decimal):  # a subclass
+        result, digits = _decimal_fraction(value)
     elif isinstance(value, str):
         try:
             dec = Decimal(value.strip())
@@ -114,21 +106,35 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
     return result
 
 
+def _decimal_fraction(value: Decimal) -> tuple[Fraction, int]:
+    """(the exact Fraction, its significant digits) of a Decimal within the number limits."""
+    if not value.is_finite():
+        raise NumberError(f"{clip(value)} is not a finite number")
+    digits, places = _decimal_shape(value)
+    if digits == 0:
+        return Fraction(0), 0
+    if places > MAX_DECIMAL_PLACES:
+        raise NumberError(f"{clip(value)} has more than {MAX_DECIMAL_PLACES} decimal places")
+    if value.adjusted() > MAX_DECIMAL_EXPONENT:
+        raise NumberError(f"{clip(value)} is too large (more than {MAX_INTEGER_DIGITS} "
+                          "integer digits)")
+    return Fraction(*value.as_integer_ratio()), digits
+
+
 def _decimal_shape(value: Decimal) -> tuple[int, int]:
     """(significant digits, decimal places) of a finite Decimal, counted without rounding;
     the places are negative for a multiple of a power of ten (1E+3 has -3).
 
     Decimal.normalize() would round to the context precision (28 digits), so count by hand.
     """
-    _, digit_tuple, exponent = value.as_tuple()
+    _, digits, exponent = value.as_tuple()
     assert isinstance(exponent, int)
-    digits = list(digit_tuple)
-    while digits and digits[0] == 0:
-        digits.pop(0)
-    while digits and digits[-1] == 0:
-        digits.pop()
-        exponent += 1
-    return len(digits), -exponent
+    first, end = 0, len(digits)
+    while first < end and digits[first] == 0:
+        first += 1
+    while end > first and digits[end - 1] == 0:
+        end -= 1
+    return end - first, -(exponent + len(digits) - end)
 
 
 def is_terminating(value: Fraction) -> bool:
