@@ -238,6 +238,13 @@ def worker_pool(jobs: int) -> Iterator[None]:
         pool.shutdown(wait=True)
 
 
+def cancel_queued_episodes() -> None:
+    """Cancel every episode still queued in the command's shared pool (after a failure), so a
+    run waiting on them returns at once; the pool takes no new work."""
+    if _shared_pool is not None:
+        _shared_pool.shutdown(wait=False, cancel_futures=True)
+
+
 def _drain(pool: ProcessPoolExecutor, worker: Callable[[dict[str, Any]], dict[str, Any]],
            payloads: list[dict[str, Any]],
            on_done: Callable[[dict[str, Any], dict[str, Any]], None]) -> None:

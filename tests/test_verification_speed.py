@@ -161,3 +161,28 @@ def test_verify_shard_verifies_only_its_runs(recorded, tmp_path):
     assert sorted(Path(s).name for s in seen) == ["long", "short"]
     bad = _cli("verify", str(recorded), "--shard", "3/2", env=env)
     assert bad.returncode == 2 and "give K/N" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_verify_with_workers_verifies_two_runs_at_once_and_reports_them_in_order(recorded,
+                                                                                 tmp_path):
+    import os
+    import shutil
+
+    env = {**os.environ, "HINTBENCH_CACHE_DIR": str(tmp_path / "cache")}
+    # Three runs named on the command line (a run folder carries its run id, so the same run
+    # is copied twice under different parents).
+    runs = [tmp_path / str(i) / source for i, source in enumerate(("long", "short", "long"))]
+    for run in runs:
+        shutil.copytree(recorded / run.name, run)
+    done = _cli("verify", *map(str, runs), "--jobs", "2", env=env)
+    assert done.returncode == 0, done.stderr
+    order = [line.split()[1] for line in done.stdout.splitlines() if line.startswith("verified ")]
+    assert order == [str(r) for r in runs]
+    # The first run fails while the others are in flight: that failure is what is reported,
+    # with no traceback, and the command ends.
+    doc = json.loads((runs[0] / "run.json").read_text())
+    doc["results"]["overall"]["successes"] += 1
+    (runs[0] / "run.json").write_text(json.dumps(doc))
+    failed = _cli("verify", *map(str, runs), "--jobs", "2", env=env)
+    assert failed.returncode == 1 and "long" in failed.stderr, failed.stderr
+    assert "Traceback" not in failed.stderr and "verified" not in failed.stdout

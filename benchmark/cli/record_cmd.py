@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -268,6 +270,40 @@ def show_cassette(path: str, as_json: bool) -> None:
             show(text)
 
 
+def _verify_each(verify_run: Callable[..., dict[str, Any]], folders: list[Path], jobs: int,
+                 out: Path | None) -> Iterator[tuple[Path, dict[str, Any]]]:
+    """(folder, verify_run's result) for each folder, in order; the first failure is raised.
+
+    With several workers, two runs are verified at once, by two threads sharing the command's
+    worker pool: one run's checks before and after its replay (file hashes, the secret scan,
+    the references, sealing: work done in this process) overlap the other run's episodes in
+    the workers, and no worker idles while a run's last episodes finish. The verdicts are the
+    same; only the order of work changes.
+    """
+    if jobs <= 1 or len(folders) <= 1:
+        for folder in folders:
+            yield folder, verify_run(folder, jobs=jobs, out=out)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    from benchmark.recording import cancel_queued_episodes
+
+    threads = ThreadPoolExecutor(max_workers=2, thread_name_prefix="verify")
+    futures = [threads.submit(verify_run, folder, jobs=jobs, out=out) for folder in folders]
+    try:
+        for folder, future in zip(folders, futures, strict=True):
+            yield folder, future.result()
+    except BaseException:
+        # A failure or an interrupt: start no other run, and drop the queued episodes so the
+        # run still in flight stops at once instead of replaying to its end.
+        for future in futures:
+            future.cancel()
+        cancel_queued_episodes()
+        raise
+    finally:
+        threads.shutdown(wait=True)
+
+
 @click.command()
 @click.argument("paths", nargs=-1, type=click.Path())
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True)
@@ -305,10 +341,8 @@ def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
         raise BadInputError("--out names one run directory; verify one run at a time with it")
     rows = []
     with worker_pool(jobs):  # one pool of workers for every run
-        for folder, explicit in folders:
-            if _skip_unfinished(folder, explicit):
-                continue
-            result = verify_run(folder, jobs=jobs, out=Path(out) if out else None)
+        todo = [folder for folder, explicit in folders if not _skip_unfinished(folder, explicit)]
+        for folder, result in _verify_each(verify_run, todo, jobs, Path(out) if out else None):
             for w in result["warnings"]:
                 click.echo(f"warning: {safe_message(w)}", err=True)
             click.echo(f"verified {safe_text(str(folder))} ({result['episodes']} episodes, run "
