@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 
 # `import shapes` / `import strategies` work whether or not tests/ is a package.
 TESTS_DIR = Path(__file__).resolve().parent
@@ -48,13 +48,16 @@ settings.register_profile(
     print_blob=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-# tools/mutation.sh: derandomized like ci, fewer examples, so each mutant's run stays short.
+# tools/mutation.sh: derandomized like ci, fewer examples and no shrinking (a mutant only needs
+# one failing example; shrinking it can take longer than the mutant's time limit), so each
+# mutant's run stays short.
 settings.register_profile(
     "mutation",
     derandomize=True,
     max_examples=30,
     deadline=None,
     database=None,
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
