@@ -18,7 +18,7 @@ from typing import Any
 
 from benchmark.problems.model import Problem
 from benchmark.site.formatting import coord
-from benchmark.site.svg import exact_path, map_svg
+from benchmark.site.svg import exact_number, exact_path, map_svg
 
 __all__ = ["describe_hints", "describe_verdict", "episode_context", "path_text"]
 
@@ -94,7 +94,7 @@ def _witnesses(verdict: dict[str, Any] | None) -> list[tuple[Fraction, Fraction]
     out = []
     for col in (verdict or {}).get("collisions") or []:
         for h in col.get("hits") or []:
-            out.append((Fraction(str(h["witness"][0])), Fraction(str(h["witness"][1]))))
+            out.append((exact_number(str(h["witness"][0])), exact_number(str(h["witness"][1]))))
     return out
 
 

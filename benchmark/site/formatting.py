@@ -50,15 +50,25 @@ def interval(bounds: list[float] | tuple[float, float] | None, digits: int = 1) 
 def coord(x: Fraction | int | str, digits: int = 4) -> str:
     """A map coordinate for SVG: at most `digits` decimals (half even), no trailing zeros,
     no exponent, and never "-0"."""
-    return _coord(x if isinstance(x, Fraction) else Fraction(str(x)), digits)
+    value = x if isinstance(x, Fraction) else Fraction(str(x))
+    return _coord(value.numerator, value.denominator, digits)
+
+
+def coord_neg(x: Fraction | int | str, digits: int = 4) -> str:
+    """`coord(-x)` without building -x (SVG's y axis points down: every y is drawn negated)."""
+    value = x if isinstance(x, Fraction) else Fraction(str(x))
+    return _coord(-value.numerator, value.denominator, digits)
 
 
 @functools.lru_cache(maxsize=1 << 16)
-def _coord(value: Fraction, digits: int) -> str:
-    # Exact integer rounding (round() of a Fraction is half even), cached: a site writes the
-    # same few thousand coordinates hundreds of thousands of times.
+def _coord(numerator: int, denominator: int, digits: int) -> str:
+    # Exact integer rounding, half even (as round() of a Fraction), cached by the integer pair:
+    # a site writes the same few thousand coordinates hundreds of thousands of times, and a
+    # Fraction's own hash costs a modular inverse.
     scale = 10**digits
-    q = round(value * scale)
+    q, r = divmod(numerator * scale, denominator)  # denominator > 0; floor division
+    if 2 * r > denominator or (2 * r == denominator and q % 2):
+        q += 1
     if q == 0:
         return "0"
     whole, frac = divmod(abs(q), scale)

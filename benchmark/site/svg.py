@@ -20,6 +20,7 @@ of the collision hint as orange rings, and waypoints outside the workspace as ma
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -29,9 +30,9 @@ from markupsafe import Markup, escape
 
 from benchmark.hints.image import grid_step
 from benchmark.problems.model import Problem
-from benchmark.site.formatting import coord
+from benchmark.site.formatting import coord, coord_neg
 
-__all__ = ["Frame", "frame", "base_defs", "map_svg", "proposal_grey", "exact_path"]
+__all__ = ["Frame", "frame", "base_defs", "map_svg", "proposal_grey", "exact_number", "exact_path"]
 
 MARGIN = Fraction(1, 25)
 BASE_ID = "map-base"
@@ -48,19 +49,41 @@ class Frame:
     width: Fraction
     height: Fraction
 
-    @property
+    @functools.cached_property
     def viewbox(self) -> str:
         return (f"{coord(self.x0)} {coord(-(self.y0 + self.height))} {coord(self.width)} "
                 f"{coord(self.height)}")
 
-    @property
+    @functools.cached_property
     def unit(self) -> Fraction:
         """A length that looks the same on every map: 1/100 of the view's larger side."""
         return max(self.width, self.height) / 100
 
+    def scaled(self, tenths: int) -> str:
+        """`coord(unit * tenths / 10)`: a marker size, computed once per frame and size."""
+        sizes = self.__dict__.setdefault("_sizes", {})
+        if tenths not in sizes:
+            sizes[tenths] = coord(self.unit * Fraction(tenths, 10))
+        return sizes[tenths]
+
+
+_FRAME_CACHE: dict[int, tuple[Problem, Frame]] = {}
+
 
 def frame(problem: Problem) -> Frame:
-    """The workspace's bounding box with a margin of 4% of its larger side all round."""
+    """The workspace's bounding box with a margin of 4% of its larger side all round; computed
+    once per problem per build (the cache holds the problem, so its id cannot be reused)."""
+    hit = _FRAME_CACHE.get(id(problem))
+    if hit is not None and hit[0] is problem:
+        return hit[1]
+    f = _frame(problem)
+    if len(_FRAME_CACHE) > 4096:
+        _FRAME_CACHE.clear()
+    _FRAME_CACHE[id(problem)] = (problem, f)
+    return f
+
+
+def _frame(problem: Problem) -> Frame:
     xmin, xmax, ymin, ymax = problem.workspace.bounds()
     margin = max(xmax - xmin, ymax - ymin) * MARGIN
     return Frame(xmin - margin, ymin - margin, xmax - xmin + 2 * margin,
@@ -68,7 +91,7 @@ def frame(problem: Problem) -> Frame:
 
 
 def _pt(p: Sequence[Any]) -> str:
-    return f"{coord(p[0])},{coord(-Fraction(p[1]))}"
+    return f"{coord(p[0])},{coord_neg(p[1])}"
 
 
 def _points(pts: Sequence[Sequence[Any]]) -> str:
@@ -79,7 +102,14 @@ def exact_path(path: Sequence[Sequence[str]] | None) -> list[Point] | None:
     """A transcript's path (decimal or "p/q" strings) as exact points."""
     if path is None:
         return None
-    return [(Fraction(str(x)), Fraction(str(y))) for x, y in path]
+    return [(exact_number(str(x)), exact_number(str(y))) for x, y in path]
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def exact_number(text: str) -> Fraction:
+    """A transcript's number (decimal or "p/q" text) as a Fraction, cached by the text: the
+    same waypoints and witnesses recur across a run's trials and turns."""
+    return Fraction(text)
 
 
 def _grid(problem: Problem) -> str:
@@ -89,7 +119,7 @@ def _grid(problem: Problem) -> str:
     k = -(-xmin // step)
     while k * step <= xmax:
         x = coord(k * step)
-        lines.append(f"M{x},{coord(-ymin)}V{coord(-ymax)}")
+        lines.append(f"M{x},{coord_neg(ymin)}V{coord_neg(ymax)}")
         k += 1
     k = -(-ymin // step)
     while k * step <= ymax:
@@ -127,12 +157,12 @@ def _base_defs(problem: Problem) -> Markup:
              _grid(problem),
              f'<polygon class="init" points="{_points(problem.init.vertices)}"/>',
              f'<polygon class="goal" points="{_points(problem.goal.vertices)}"/>']
-    size = coord(f.unit * Fraction(27, 10))
+    size = f.scaled(27)
     for obstacle in problem.obstacles:
         parts.append(f'<polygon class="obs" points="{_points(obstacle.vertices)}"/>')
     for i, obstacle in enumerate(problem.obstacles, start=1):
         cx, cy = _centroid(obstacle.vertices)
-        parts.append(f'<text class="obs-label" x="{coord(cx)}" y="{coord(-cy)}" '
+        parts.append(f'<text class="obs-label" x="{coord(cx)}" y="{coord_neg(cy)}" '
                      f'font-size="{size}">{i}</text>')
     return Markup(
         '<svg class="defs" width="0" height="0" aria-hidden="true" focusable="false">'
@@ -148,8 +178,8 @@ def proposal_grey(k: int, n: int) -> str:
 
 
 def _markers(path: Sequence[Point], f: Frame, cls: str) -> str:
-    r = coord(f.unit * Fraction(6, 10))
-    return "".join(f'<circle class="{cls}" cx="{coord(x)}" cy="{coord(-y)}" r="{r}"/>'
+    r = f.scaled(6)
+    return "".join(f'<circle class="{cls}" cx="{coord(x)}" cy="{coord_neg(y)}" r="{r}"/>'
                    for x, y in path)
 
 
@@ -184,11 +214,11 @@ def map_svg(problem: Problem, *, proposals: Sequence[Sequence[Point] | None] = (
         for i in highlight:
             if 0 <= i < len(path) - 1 or (i == 0 and len(path) == 1):
                 a, b = path[i], path[min(i + 1, len(path) - 1)]
-                body.append(f'<line class="hit" x1="{coord(a[0])}" y1="{coord(-a[1])}" '
-                            f'x2="{coord(b[0])}" y2="{coord(-b[1])}"/>')
-        r = coord(f.unit * Fraction(14, 10))
+                body.append(f'<line class="hit" x1="{coord(a[0])}" y1="{coord_neg(a[1])}" '
+                            f'x2="{coord(b[0])}" y2="{coord_neg(b[1])}"/>')
+        r = f.scaled(14)
         for x, y in contacts:
-            body.append(f'<circle class="contact" cx="{coord(x)}" cy="{coord(-y)}" r="{r}"/>')
+            body.append(f'<circle class="contact" cx="{coord(x)}" cy="{coord_neg(y)}" r="{r}"/>')
         side = f.unit * 2
         for i in outside:
             if 0 <= i < len(path):
