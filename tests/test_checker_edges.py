@@ -14,6 +14,7 @@ from test_checker_reference import build, check_all
 from benchmark.checker import check_path, exact
 from benchmark.checker.path import MAX_WAYPOINTS, PathError, parse_path
 from benchmark.checker.verdict import without_witnesses
+from benchmark.geometry import numbers
 from benchmark.geometry.numbers import (
     MAX_INTEGER_DIGITS,
     NumberError,
@@ -69,6 +70,29 @@ def test_decimal_places_limit_is_exact_and_trailing_zeros_are_not_places():
     assert to_fraction(Decimal("-0.000")) == 0
 
 
+@pytest.mark.parametrize(("text", "shape"), [
+    ("5", (1, 0)), ("123", (3, 0)), ("1.05", (3, 2)), ("1.50", (2, 1)), ("-7.250", (3, 2)),
+    ("0.0500", (1, 2)), ("10.0", (1, -1)), ("100", (1, -2)), ("1E+3", (1, -3)),
+    ("1000.000", (1, -3))])
+def test_significant_digits_and_places_are_counted_without_trailing_zeros(text, shape):
+    """(significant digits, decimal places) of a non-zero decimal: the count the 20-digit and
+    30-place limits compare, so an off-by-one here moves both limits."""
+    assert numbers._decimal_shape(Decimal(text)) == shape
+
+
+@pytest.mark.parametrize("text", ["0", "0.000", "-0", "0E+7", "-0.0E-3"])
+def test_every_zero_is_zero_with_no_digits(text):
+    assert to_fraction(Decimal(text), bounded=True) == 0
+    assert to_fraction(text, bounded=True) == 0
+
+
+@pytest.mark.parametrize("waypoint", [5, {"x": 1, "y": 2}, "ab", b"ab", [1], [1, 2, 3], None])
+def test_a_waypoint_that_is_not_a_pair_is_refused_as_such(waypoint):
+    """A string or a mapping of two items is no [x, y] pair, and neither is a number."""
+    with pytest.raises(PathError, match="waypoint 2 is not an \\[x, y\\] pair"):
+        parse_path([[0, 0], waypoint])
+
+
 def test_a_literal_of_exactly_the_length_limit_is_read():
     text = "0." + "0" * (MAX_LITERAL_CHARS - 3) + "1"
     assert len(text) == MAX_LITERAL_CHARS
@@ -114,6 +138,20 @@ def test_a_vertex_one_unit_from_the_segment_line_is_clear():
                           [[(1, 1), (10, 20), (-8, 20)]])
     ref = check_all(spec, problem, [(F(0), F(0)), (F(2), F(1))])
     assert ref.pairs == ()
+
+
+def test_the_planners_collision_matrix_also_clears_a_vertex_one_unit_away():
+    """`collision_matrix` (the planner's edge test) runs the same segment-axis test on arrays:
+    a vertex exactly 1 from the line at the integer scale is clear, one on it (0) is not."""
+    import numpy as np
+
+    _, problem = build(SQUARE, GOAL, [[(1, 1), (10, 20), (-8, 20)]])
+    cp = exact.compile_problem(problem)
+    vx, vy = cp.obstacles.scaled(1, np.int64)
+    a = np.array([0, 0]), np.array([0, 0])
+    b = np.array([2, 1]), np.array([1, 1])  # to (2, 1): vertex (1, 1) is 1 away; to (1, 1): on it
+    matrix = exact.collision_matrix(cp.obstacles, a[0], a[1], b[0], b[1], vx, vy)
+    assert matrix.tolist() == [[False], [True]]
 
 
 def test_a_witness_respects_a_bound_whose_coefficient_is_one():
@@ -183,6 +221,32 @@ def test_regions_that_are_not_axis_aligned_rectangles_are_tested_by_their_edges(
     assert exact._as_box(problem.goal, 1) == (18, 19, 18, 19)
 
 
+def test_a_region_with_two_x_and_two_y_values_but_not_four_corners_is_no_box():
+    """A right triangle has two x and two y values, a right trapezoid two x and three y: neither
+    is its bounding box, and a point in the box but outside the region is outside."""
+    triangle = [(0, 0), (1, 0), (0, 1)]
+    trapezoid = [(18, 18), (19, 18), (19, 19), (18, 20)]
+    spec, problem = build(triangle, trapezoid, [])
+    assert exact._as_box(problem.init, 1) is None and exact._as_box(problem.goal, 1) is None
+    ref = check_all(spec, problem, [(F(9, 10), F(9, 10)), (F(189, 10), F(195, 10))])
+    assert not ref.starts_in_init and not ref.ends_in_goal
+    ref = check_all(spec, problem, [(F(1, 10), F(1, 10)), (F(181, 10), F(195, 10))])
+    assert ref.starts_in_init and ref.ends_in_goal
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_a_box_bound_is_exact_at_scales_beyond_a_float(axis):
+    """At scale 10**25 the box [0, 1] ends at 10**25, which no binary float holds (10**22 is the
+    last power of ten one does): a point 10**-25 past it is outside, not rounded in."""
+    spec, problem = build(SQUARE, GOAL, [])
+    past = F(10**25 + 1, 10**25)
+    start = (past, F(1, 2)) if axis == 0 else (F(1, 2), past)
+    ref = check_all(spec, problem, [start, (F(37, 2), F(37, 2))])
+    assert not ref.starts_in_init
+    ref = check_all(spec, problem, [(F(1), F(1)), (F(37, 2), F(37, 2))])
+    assert ref.starts_in_init
+
+
 @pytest.mark.parametrize("route", ["python", "arrays"])
 def test_no_obstacles_means_the_first_point_does_not_collide(route, monkeypatch):
     monkeypatch.setattr(exact, "SMALL_PATH_WORK", 10**9 if route == "python" else 0)
@@ -194,9 +258,10 @@ def test_no_obstacles_means_the_first_point_does_not_collide(route, monkeypatch)
 def test_the_short_path_route_is_taken_below_its_work_limit(monkeypatch):
     """Both routes give the same facts (every reference test runs both); this pins which one
     a path takes, so the benchmark's figures are for the route they name."""
-    _, problem = build(SQUARE, GOAL, [[(5, 5), (6, 5), (6, 6)]])
+    _, problem = build(SQUARE, GOAL, [[(5, 5), (6, 5), (6, 6), (5, 6)]])
     cp = exact.compile_problem(problem)
-    assert cp.edges_per_point == 3 + 4 + 4 + 4
+    assert cp.edges_per_point == 4 + 4 + 4 + 4
+    assert exact.SMALL_PATH_WORK % cp.edges_per_point == 0  # the limit itself is reached
     taken = []
     monkeypatch.setattr(exact, "_small_path_facts",
                         lambda *a: taken.append(True) or exact.PathFacts(True, True, [], [], False))

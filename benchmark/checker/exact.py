@@ -115,8 +115,7 @@ class CompiledPolygons:
         hit = self._scaled.get(key)
         if hit is None:
             xs, ys = self.scaled_ints(scale)
-            hit = (np.array(xs, dtype=dtype), np.array(ys, dtype=dtype),
-                   max((abs(c) for c in xs + ys), default=0))
+            hit = (np.array(xs, dtype=dtype), np.array(ys, dtype=dtype))
             if len(self._scaled) > 8:
                 self._scaled.clear()
             self._scaled[key] = hit
@@ -325,10 +324,11 @@ def _inside(lines: Lines, x: int, y: int) -> bool:
 
 def _as_box(polygon: Polygon, scale: int) -> Box | None:
     """`polygon` as a scaled box if it is an axis-aligned rectangle, else None."""
-    pts = {(v[0].numerator * (scale // v[0].denominator),
-            v[1].numerator * (scale // v[1].denominator)) for v in polygon.vertices}
-    xs, ys = {x for x, _ in pts}, {y for _, y in pts}
-    if len(polygon.vertices) != 4 or len(xs) != 2 or len(ys) != 2 or len(pts) != 4:
+    # A validated polygon has no repeated vertex, so four vertices on two x and two y values
+    # are the rectangle's four corners.
+    xs = {v[0].numerator * (scale // v[0].denominator) for v in polygon.vertices}
+    ys = {v[1].numerator * (scale // v[1].denominator) for v in polygon.vertices}
+    if len(polygon.vertices) != 4 or len(xs) != 2 or len(ys) != 2:
         return None
     return (min(xs), max(xs), min(ys), max(ys))
 

@@ -70,7 +70,7 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
     Floats are refused: a binary float is not the decimal the user wrote. With `bounded`, the
     value must satisfy |x| <= 1e6 with at most 20 significant digits (the limits on paths).
     """
-    if type(value) is Decimal:  # what loads_exact gives: by far the most common, tested first
+    if isinstance(value, Decimal):  # what loads_exact gives: by far the most common, first
         result, digits = _decimal_fraction(value)
     elif isinstance(value, bool):
         raise NumberError(f"{value!r} is a boolean, not a number")
@@ -83,8 +83,6 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
                               "integer digits)")
         result = Fraction(value)
         digits = None  # an int within the |x| <= 1e6 bound has at most 7 digits
-    elif isinstance(value, Decimal):  # a subclass
-        result, digits = _decimal_fraction(value)
     elif isinstance(value, str):
         try:
             dec = Decimal(value.strip())
@@ -110,9 +108,9 @@ def _decimal_fraction(value: Decimal) -> tuple[Fraction, int]:
     """(the exact Fraction, its significant digits) of a Decimal within the number limits."""
     if not value.is_finite():
         raise NumberError(f"{clip(value)} is not a finite number")
-    digits, places = _decimal_shape(value)
-    if digits == 0:
+    if value.is_zero():  # 0, 0.000, -0E+5: no digits, whatever the exponent
         return Fraction(0), 0
+    digits, places = _decimal_shape(value)
     if places > MAX_DECIMAL_PLACES:
         raise NumberError(f"{clip(value)} has more than {MAX_DECIMAL_PLACES} decimal places")
     if value.adjusted() > MAX_DECIMAL_EXPONENT:
@@ -122,19 +120,18 @@ def _decimal_fraction(value: Decimal) -> tuple[Fraction, int]:
 
 
 def _decimal_shape(value: Decimal) -> tuple[int, int]:
-    """(significant digits, decimal places) of a finite Decimal, counted without rounding;
-    the places are negative for a multiple of a power of ten (1E+3 has -3).
+    """(significant digits, decimal places) of a finite, non-zero Decimal, counted without
+    rounding; the places are negative for a multiple of a power of ten (1E+3 has -3).
 
-    Decimal.normalize() would round to the context precision (28 digits), so count by hand.
+    Decimal.normalize() would round to the context precision (28 digits), so count by hand. A
+    non-zero Decimal's digit tuple never starts with 0; only trailing zeros are dropped.
     """
     _, digits, exponent = value.as_tuple()
     assert isinstance(exponent, int)
-    first, end = 0, len(digits)
-    while first < end and digits[first] == 0:
-        first += 1
-    while end > first and digits[end - 1] == 0:
+    end = len(digits)
+    while digits[end - 1] == 0:
         end -= 1
-    return end - first, -(exponent + len(digits) - end)
+    return end, -(exponent + len(digits) - end)
 
 
 def is_terminating(value: Fraction) -> bool:
