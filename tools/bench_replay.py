@@ -202,9 +202,9 @@ def main(argv: list[str]) -> int:
         print(f"{r['run']:44} {r['exchanges']:9,} {r['s']:9.2f} "
               f"{1000 * r['model_s'] / max(1, r['exchanges']):14.2f} "
               f"{1000 * r['s'] / max(1, r['exchanges']):7.2f}")
-    print(f"\nverify --jobs 1: {wall1:.1f} s wall, {cpu1:.1f} s CPU (load before {load1:.2f})")
+    print(f"\nverify --jobs 1: {wall1:.1f} s wall, {cpu1:.1f} s CPU (others' load {load1:.2f})")
     print(f"verify --jobs {args.jobs}: {walln:.1f} s wall, {cpun:.1f} s CPU "
-          f"(load before {loadn:.2f})")
+          f"(others' load {loadn:.2f})")
     print(f"replay cost: {fixed:.3f} s per run + {1000 * per_exchange:.2f} s per 1,000 exchanges "
           f"(one worker, in process)")
     for label, key in (("SmolLM2 (real model)", "real_model"), ("baselines", "baselines")):
