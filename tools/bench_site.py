@@ -85,7 +85,9 @@ def main(argv: list[str]) -> int:
     report = None
     for _ in range(max(1, args.repeats)):
         built.clear()
-        if hasattr(svg, "_BASE_CACHE"):
+        if hasattr(svg, "clear_caches"):  # every repeat starts cold, as `site build` does
+            svg.clear_caches()
+        elif hasattr(svg, "_BASE_CACHE"):
             svg._BASE_CACHE.clear()
         with OthersLoad() as quiet:
             t0 = time.perf_counter()

@@ -21,10 +21,10 @@ of the collision hint as orange rings, and waypoints outside the workspace as ma
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import Any, TypeVar
 
 from markupsafe import Markup, escape
 
@@ -67,20 +67,29 @@ class Frame:
         return sizes[tenths]
 
 
+T = TypeVar("T")
+
+
+def _per_problem(cache: dict[int, tuple[Problem, T]], problem: Problem,
+                 build: Callable[[Problem], T]) -> T:
+    """`build(problem)`, computed once per problem per build: the cache is keyed by the
+    problem's id and holds the problem, so an id cannot be reused while its entry lives."""
+    hit = cache.get(id(problem))
+    if hit is not None and hit[0] is problem:
+        return hit[1]
+    value = build(problem)
+    if len(cache) > 4096:
+        cache.clear()
+    cache[id(problem)] = (problem, value)
+    return value
+
+
 _FRAME_CACHE: dict[int, tuple[Problem, Frame]] = {}
 
 
 def frame(problem: Problem) -> Frame:
-    """The workspace's bounding box with a margin of 4% of its larger side all round; computed
-    once per problem per build (the cache holds the problem, so its id cannot be reused)."""
-    hit = _FRAME_CACHE.get(id(problem))
-    if hit is not None and hit[0] is problem:
-        return hit[1]
-    f = _frame(problem)
-    if len(_FRAME_CACHE) > 4096:
-        _FRAME_CACHE.clear()
-    _FRAME_CACHE[id(problem)] = (problem, f)
-    return f
+    """The workspace's bounding box with a margin of 4% of its larger side all round."""
+    return _per_problem(_FRAME_CACHE, problem, _frame)
 
 
 def _frame(problem: Problem) -> Frame:
@@ -140,15 +149,19 @@ _BASE_CACHE: dict[int, tuple[Problem, Markup]] = {}
 
 def base_defs(problem: Problem) -> Markup:
     """The hidden `<svg>` that defines the problem's base map, once per page; built once per
-    problem per build (the cache holds the problem, so its id cannot be reused)."""
-    hit = _BASE_CACHE.get(id(problem))
-    if hit is not None and hit[0] is problem:
-        return hit[1]
-    markup = _base_defs(problem)
-    if len(_BASE_CACHE) > 4096:
-        _BASE_CACHE.clear()
-    _BASE_CACHE[id(problem)] = (problem, markup)
-    return markup
+    problem per build."""
+    return _per_problem(_BASE_CACHE, problem, _base_defs)
+
+
+def clear_caches() -> None:
+    """Forget every per-problem and per-number cache (a benchmark's repeated builds start cold,
+    as a `site build` command does)."""
+    _FRAME_CACHE.clear()
+    _BASE_CACHE.clear()
+    exact_number.cache_clear()
+    from benchmark.site import formatting
+
+    formatting._coord.cache_clear()
 
 
 def _base_defs(problem: Problem) -> Markup:
