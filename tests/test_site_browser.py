@@ -60,12 +60,18 @@ def _track_table(page, suite: str, standard: bool,  # type: ignore[no-untyped-de
                          + (f" listing {listing}" if listing else ""))
 
 
-def test_ranks_tracks_statuses_and_the_layout_at_1400px(site, browser, tmp_path):
+def _watched_page(browser):  # type: ignore[no-untyped-def]
+    """A 1400 px page and the list its console errors and warnings and page errors go to."""
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
     problems: list[str] = []
     page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}")
             if m.type in ("error", "warning") else None)
     page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    return page, problems
+
+
+def test_ranks_tracks_statuses_and_the_layout_at_1400px(site, browser, tmp_path):
+    page, problems = _watched_page(browser)
     page.goto((site / "index.html").as_uri())
     table = _track_table(page, "random", True)
     rows = table.locator("tbody tr")
@@ -112,11 +118,7 @@ def test_at_400px_run_score_interval_and_status_stay_visible(site, browser):
 
 
 def test_sort_filter_link_and_follow_to_an_episode(site, browser, tmp_path):
-    page = browser.new_page(viewport={"width": 1400, "height": 1000})
-    problems: list[str] = []
-    page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}")
-            if m.type in ("error", "warning") else None)
-    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    page, problems = _watched_page(browser)
     page.on("dialog", lambda d: (problems.append(f"dialog: {d.message}"), d.dismiss()))
     page.goto((site / "index.html").as_uri())
     assert page.locator("#filters").is_visible()  # the script ran and showed the filters
