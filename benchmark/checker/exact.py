@@ -99,7 +99,7 @@ class CompiledPolygons:
             offset += size
         self.pad_index = np.array(pad)
         self.pad_next = np.array(pad_next)
-        self._scaled: dict[object, tuple[np.ndarray, np.ndarray, int]] = {}
+        self._scaled: dict[object, tuple[np.ndarray, np.ndarray]] = {}
         self._homogeneous: dict[object, tuple[np.ndarray, np.ndarray]] = {}
 
     def scaled_ints(self, scale: int) -> tuple[list[int], list[int]]:

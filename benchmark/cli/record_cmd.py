@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -270,7 +270,7 @@ def show_cassette(path: str, as_json: bool) -> None:
             show(text)
 
 
-def _verify_each(verify_run: Callable[..., dict[str, Any]], folders: list[Path], jobs: int,
+def _verify_each(folders: list[Path], jobs: int,
                  out: Path | None) -> Iterator[tuple[Path, dict[str, Any]]]:
     """(folder, verify_run's result) for each folder, in order; the first failure is raised.
 
@@ -280,6 +280,8 @@ def _verify_each(verify_run: Callable[..., dict[str, Any]], folders: list[Path],
     the workers, and no worker idles while a run's last episodes finish. The verdicts are the
     same; only the order of work changes.
     """
+    from benchmark.verify import verify_run
+
     if jobs <= 1 or len(folders) <= 1:
         for folder in folders:
             yield folder, verify_run(folder, jobs=jobs, out=out)
@@ -329,7 +331,6 @@ def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
     from benchmark.recording import worker_pool
     from benchmark.runs.rundir import read_json
     from benchmark.runs.table import format_results_text
-    from benchmark.verify import verify_run
 
     folders = _run_folders(paths)
     if shard is not None:
@@ -342,7 +343,7 @@ def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
     rows = []
     with worker_pool(jobs):  # one pool of workers for every run
         todo = [folder for folder, explicit in folders if not _skip_unfinished(folder, explicit)]
-        for folder, result in _verify_each(verify_run, todo, jobs, Path(out) if out else None):
+        for folder, result in _verify_each(todo, jobs, Path(out) if out else None):
             for w in result["warnings"]:
                 click.echo(f"warning: {safe_message(w)}", err=True)
             click.echo(f"verified {safe_text(str(folder))} ({result['episodes']} episodes, run "
