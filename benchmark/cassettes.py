@@ -297,10 +297,29 @@ def ordered_playback_class() -> type:
 
     class OrderedPlayback(Cassette):  # type: ignore[misc]
         def __init__(self, *args: Any, **kwargs: Any) -> None:
+            self._loading = False
             super().__init__(*args, **kwargs)
             self._next = 0
             self._memo: tuple[Any, Any] | None = None
             self._checked: tuple[Any, int, int | None] | None = None
+
+        def _load(self) -> None:
+            self._loading = True
+            try:
+                super()._load()
+            finally:
+                self._loading = False
+
+        def append(self, request: Any, response: Any) -> None:
+            if not self._loading:
+                super().append(request, response)
+                return
+            # A stored exchange, just built by the persister from its JSON and this cassette's
+            # alone: hintbench's filters run on it in place. vcrpy's append would deep-copy
+            # request and response first (and run its gzip decoder, a no-op on a stored
+            # response, which keeps no content-encoding): a third of a cassette's load time.
+            self.data.append((before_record_request(request), before_record_response(response)))
+            self.dirty = True
 
         def _filtered(self, request: Any) -> Any:
             memo = self._memo

@@ -103,9 +103,22 @@ _CANDIDATE = re.compile(r"(?i)sk-|aiza|akia|asia|gh[pousr]_|github_pat_|hf_|bear
                         r"|authorization|x-api-key|x-goog-api-key|key=|\\u")
 
 
+# The same candidates as plain lower-case strings: on ASCII text, `str.lower` plus substring
+# search decides exactly what the case-blind regex decides, about 20x faster (the regex tries
+# every alternative at every position; the scan of a run's files was a second of `verify`).
+# Text with other characters goes to the regex, whose case folding knows more than ASCII
+# (re's IGNORECASE lets U+0131 'ı' match 'i' and U+212A 'K' match 'k').
+_CANDIDATE_TOKENS = ("sk-", "aiza", "akia", "asia", "ghp_", "gho_", "ghu_", "ghs_", "ghr_",
+                     "github_pat_", "hf_", "bearer", "cookie", "authorization", "x-api-key",
+                     "x-goog-api-key", "key=", "\\u")
+
+
 def may_hide_a_secret(raw: str) -> bool:
     """False when neither `raw` nor its JSON-decoded strings can hold a secret."""
-    return _CANDIDATE.search(raw) is not None
+    if not raw.isascii():
+        return _CANDIDATE.search(raw) is not None
+    lowered = raw.lower()
+    return any(token in lowered for token in _CANDIDATE_TOKENS)
 
 
 def find_secret(text: str) -> tuple[str, str] | None:

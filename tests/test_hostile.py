@@ -17,6 +17,8 @@ import zlib
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from benchmark.cassettes import canonical_json, cassette_interactions
 from benchmark.cli import main
@@ -225,6 +227,35 @@ def test_every_planted_secret_variant_is_refused_with_its_label(run, secret, lab
 ])
 def test_ordinary_text_is_not_taken_for_a_secret(text):
     assert find_secret(text) is None
+
+
+def test_the_fast_candidate_scan_finds_every_planted_variant_and_its_case_changes():
+    from benchmark.secrets import _CANDIDATE, may_hide_a_secret
+
+    for secret, _ in PLANTED:
+        for text in (secret, secret.upper(), secret.lower(), secret.swapcase(),
+                     "x" + secret + "y", "é " + secret):
+            assert may_hide_a_secret(text) == (_CANDIDATE.search(text) is not None) is True
+
+
+def test_non_ascii_text_falls_back_to_the_case_folding_regex():
+    from benchmark.secrets import find_secret, may_hide_a_secret
+
+    # re's IGNORECASE matches the dotless i (U+0131) with "i": lower() alone would miss it.
+    assert may_hide_a_secret('"author\u0131zation":')
+    assert find_secret('{"Author\u0131zation": "x"}')
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.sampled_from(["sk-", "SK-", "AIza", "akIa", "ASIA", "ghp_", "GHS_", "gho_",
+                                 "github_PAT_", "hf_", "HF_", "Bearer", "cOOkie", "key=",
+                                 "KEY=", "Authorization", "x-API-key", "X-Goog-Api-Key",
+                                 "\\u", "\\U", "s", "k", "-", "_", "=", " ", "\\", "u", "a",
+                                 "\u0131", "\u212a", "\u017f", "é"]), max_size=12).map("".join))
+def test_the_fast_candidate_scan_agrees_with_the_regex(text):
+    from benchmark.secrets import _CANDIDATE, may_hide_a_secret
+
+    assert may_hide_a_secret(text) == (_CANDIDATE.search(text) is not None)
 
 
 def test_a_kept_set_cookie_response_header_is_refused(run):

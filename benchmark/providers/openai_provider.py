@@ -82,7 +82,10 @@ class OpenAIModel(HttpChatModel):
     def _make_client(self, api_key: str) -> Any:
         import openai
 
+        import httpx2  # the SDK's transport: `cast_to` it asks for the raw response
+
         self._openai = openai
+        self._raw_response = httpx2.Response
         return _client(api_key, self.base_url, self.policy.timeout_s)
 
     def endpoint_url(self) -> str:
@@ -94,12 +97,18 @@ class OpenAIModel(HttpChatModel):
 
     def _attempt(self, request: ModelRequest, body: dict[str, Any]) -> ModelReply | Failure:
         """One HTTP attempt: a reply, or (kind, message, retry_after, retryable)."""
+        # The body is already wire JSON (dicts, lists, strings, numbers), so it goes through the
+        # SDK's documented method for raw requests (`client.post`, see its README's
+        # "Undocumented endpoints"), which returns the raw response: the same request and the
+        # same error classes as `chat.completions.create`, without the typed-parameter
+        # transform that walks every message again (~40% of the SDK's time in a replay).
         raw = call_stainless(
-            self._openai, lambda: self.client.chat.completions.with_raw_response.create(**body),
+            self._openai,
+            lambda: self.client.post("/chat/completions", body=body, cast_to=self._raw_response),
             self.policy.timeout_s)
         if isinstance(raw, tuple):
             return raw
-        text = raw.http_response.text
+        text = raw.text
         reply = parse_reply(text)
         if reply is None:
             return ("body", f"HTTP 200 with an unusable body: {short(text)}", None, True)
