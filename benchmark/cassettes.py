@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import base64
 import contextlib
+import copy
 import functools
 import gzip
 import hashlib
@@ -278,6 +279,18 @@ def cassette_path(run_folder: Path, problem_id: str, trial: int) -> Path:
     return run_folder / problem_id / f"trial-{trial}.json.gz"
 
 
+def _copy_request(request: Any) -> Any:
+    """A copy of a live vcrpy request for hintbench's filter to change: vcrpy's own wrapper
+    deep-copies it (~0.3 ms with its body and headers), but its parts are immutable strings and
+    bytes, so new headers are all a copy needs. make_vcr adds no filter of vcrpy's own (no
+    filter_headers, ignore_hosts ...), so the filter below is the whole chain."""
+    from vcr.request import Request
+
+    if request._was_file or request._was_iter:  # not what httpx2 gives; vcrpy's copy then
+        return copy.deepcopy(request)
+    return Request(request.method, request.uri, request.body, dict(request.headers.items()))
+
+
 @functools.lru_cache(maxsize=1)
 def ordered_playback_class() -> type:
     """vcrpy's Cassette, replaying in recorded order (defined on first use: vcr loads lazily).
@@ -325,7 +338,7 @@ def ordered_playback_class() -> type:
             memo = self._memo
             if memo is not None and memo[0] is request:
                 return memo[1]
-            filtered = self._before_record_request(request)
+            filtered = before_record_request(_copy_request(request))
             self._memo = (request, filtered)  # holding `request` keeps its id from being reused
             return filtered
 

@@ -62,6 +62,28 @@ def test_record_then_replay_offline_reproduces_exactly(tmp_path, monkeypatch):
     assert doc["recording"]["models_reported"] == ["baseline-greedy"]
 
 
+def test_playback_runs_the_whole_filter_chain_without_vcrpys_copies():
+    """OrderedPlayback calls hintbench's filters itself, on a shallow copy of a live request and
+    in place on a stored exchange: the same as vcrpy's chain only while make_vcr configures no
+    filter of vcrpy's own, which this pins."""
+    from vcr.request import Request
+
+    from benchmark import cassettes
+
+    v = cassettes.make_vcr(record=False)
+    assert (v.filter_headers, v.filter_query_parameters, v.filter_post_data_parameters,
+            v.ignore_hosts, v.ignore_localhost) == ((), (), (), (), False)
+    assert v.before_record_request is cassettes.before_record_request
+    assert v.before_record_response is cassettes.before_record_response
+    live = Request("POST", "http://h/v1/chat?key=abc", b'{"b": 1, "a": 2}',
+                   {"Authorization": "Bearer x", "Content-Type": "application/json"})
+    filtered = cassettes.before_record_request(cassettes._copy_request(live))
+    assert filtered is not live and filtered.body == b'{"a":2,"b":1}'
+    assert "authorization" not in {h.lower() for h in filtered.headers}
+    assert live.headers["Authorization"] == "Bearer x" and live.uri.endswith("key=abc")
+    assert live.body == b'{"b": 1, "a": 2}'
+
+
 def test_identical_exchanges_are_stored_once(tmp_path):
     with BaselineServer() as server:
         record(tmp_path, cfg(trials=3), server.start())

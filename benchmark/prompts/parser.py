@@ -24,18 +24,18 @@ Whitespace, newlines and `# comments` (to the end of the line) may appear betwee
 of the list; anything after the closing `]` is ignored, so markdown code fences and trailing
 comments are fine. Digits are ASCII only.
 
-Numbers are converted exactly (`Decimal(text)` to `Fraction`, never through a binary float) and
-must be finite, satisfy |x| <= 1e6, have at most 20 significant digits and at most 30 digits after
-the decimal point. The last limit is this parser's own: it keeps `1e-999999999` (whose exact
-fraction has a billion-digit denominator) from stalling the conversion. The bounds are checked on
-the digits before any big number is built, so every input is handled in time linear in its length.
+Numbers are converted exactly (their digits and power of ten to a `Fraction`, never through a
+binary float) and must be finite, satisfy |x| <= 1e6, have at most 20 significant digits and at
+most 30 digits after the decimal point. The last limit is this parser's own: it keeps
+`1e-999999999` (whose exact fraction has a billion-digit denominator) from stalling the
+conversion. The bounds are checked on the digits before any big number is built, so every input
+is handled in time linear in its length.
 """
 
 from __future__ import annotations
 
 import re
 from collections.abc import Iterable
-from decimal import Decimal
 from fractions import Fraction
 
 from benchmark.errors import HintbenchError
@@ -196,7 +196,8 @@ def coordinate_value(token: str, waypoint: int) -> Fraction:
             "digits after the decimal point"
         )
     # The same value as the token, spelled with at most 20 digits and a small exponent.
-    value = Fraction(Decimal(f"{sign}{stripped}E{scale}"))
+    digits = -int(stripped) if sign == "-" else int(stripped)
+    value = Fraction(digits * 10**scale) if scale >= 0 else Fraction(digits, 10**-scale)
     if abs(value) > MAX_ABS_COORDINATE:
         raise ParseError(
             f"coordinate {shown} in waypoint {waypoint} is outside the allowed range "

@@ -45,7 +45,7 @@ JSON_REWRITES: dict[str, tuple[tuple[str, str], ...]] = {
 
 
 def format_number(x: Fraction) -> str:
-    return format_decimal(Fraction(x))
+    return format_decimal(x if type(x) is Fraction else Fraction(x))
 
 
 def format_point(p: Sequence[Fraction]) -> str:
@@ -56,14 +56,22 @@ def format_points(points: Sequence[Point]) -> str:
     return "[" + ", ".join(format_point(p) for p in points) + "]"
 
 
-@lru_cache(maxsize=8192)
-def _format_vertices(vertices: tuple[Point, ...]) -> str:
-    return format_points(vertices)
+# id(polygon) -> (the polygon, kept alive so that its id is not reused; its text).
+_POLYGON_TEXT: dict[int, tuple[Polygon, str]] = {}
 
 
 def format_polygon(poly: Polygon) -> str:
-    # Cached: every prompt repeats every polygon of its problem.
-    return _format_vertices(poly.vertices)
+    # Cached by identity: every prompt repeats every polygon of its problem, and a key of the
+    # vertices themselves would hash every Fraction again on each lookup (as costly as the
+    # formatting). Polygons are frozen.
+    hit = _POLYGON_TEXT.get(id(poly))
+    if hit is not None and hit[0] is poly:
+        return hit[1]
+    text = format_points(poly.vertices)
+    if len(_POLYGON_TEXT) >= 8192:
+        _POLYGON_TEXT.clear()
+    _POLYGON_TEXT[id(poly)] = (poly, text)
+    return text
 
 
 def template_names(answer_format: str = "text") -> list[str]:

@@ -80,9 +80,8 @@ class OpenAIModel(HttpChatModel):
     server_kind = "OpenAI-compatible"
 
     def _make_client(self, api_key: str) -> Any:
-        import openai
-
         import httpx2  # the SDK's transport: `cast_to` it asks for the raw response
+        import openai
 
         self._openai = openai
         self._raw_response = httpx2.Response
