@@ -258,6 +258,24 @@ def load_interaction(store: Path, ref: Any) -> dict[str, Any]:
     return data
 
 
+# vcrpy's patcher groups for libraries an SDK may not be installed beside, with the top-level
+# modules each group imports. vcrpy tries those imports on every cassette it opens, and a failed
+# import searches the whole path again each time (~0.5 ms an episode); a library that is not
+# installed cannot send a request, so its patch is skipped. httplib, requests, urllib3 and
+# httpx2 are always patched, so nothing a replay sends can reach the network unrecorded.
+_OPTIONAL_PATCHERS = {"boto3": ("botocore",), "httplib2": ("httplib2",), "tornado": ("tornado",),
+                      "aiohttp": ("aiohttp",), "httpx": ("httpx", "httpx_curl_cffi", "pyreqwest")}
+
+
+@functools.lru_cache(maxsize=1)
+def absent_patchers() -> tuple[str, ...]:
+    """The optional patcher groups none of whose libraries is installed."""
+    import importlib.util
+
+    return tuple(name for name, modules in _OPTIONAL_PATCHERS.items()
+                 if all(importlib.util.find_spec(m) is None for m in modules))
+
+
 def make_vcr(*, record: bool) -> Any:
     """The one vcrpy configuration. Recording only when `record` is True (hintbench record)."""
     import vcr
@@ -265,6 +283,7 @@ def make_vcr(*, record: bool) -> Any:
     v = vcr.VCR(
         serializer="json",
         record_mode="all" if record else "none",
+        skip_patchers=absent_patchers(),
         match_on=("method", "scheme", "host", "port", "path", "query", "hintbench_json_body"),
         before_record_request=before_record_request,
         before_record_response=before_record_response,

@@ -19,7 +19,7 @@ import os
 import re
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -214,19 +214,41 @@ def _payloads(config: RunConfig, jobs: list[Job], by_id: dict[str, Problem],
 _shared_pool: ProcessPoolExecutor | None = None
 
 
+def _warm_worker(modules: tuple[str, ...]) -> None:
+    """Import what the episodes will need (the SDK is most of a worker's start-up)."""
+    import importlib
+
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except ImportError:  # a missing SDK is reported by the run that needs it
+            pass
+
+
 @contextlib.contextmanager
-def worker_pool(jobs: int) -> Iterator[None]:
+def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     """One pool of `jobs` worker processes for a whole command (verify or replay of many runs):
     each worker starts (and imports the provider SDK) once, not once per run. Runs inside the
     block use it whatever `jobs` they are given; it is shut down, and every worker gone, when
-    the block ends. With jobs <= 1 every episode runs in this process."""
+    the block ends. With jobs <= 1 every episode runs in this process.
+
+    The workers start at once and import the episode code and the SDKs of `providers` (the
+    runs' providers, e.g. "openai") while this process does its own checks of the first runs,
+    instead of after them."""
     global _shared_pool
     if jobs <= 1 or _shared_pool is not None:
         yield
         return
+    from benchmark.providers.registry import HTTP_PROVIDERS, SDK_IMPORTS
+
     ctx = mp.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
                                initargs=(None, None, os.getpid()))
+    modules = ("benchmark.loop", "benchmark.cassettes", "vcr.cassette", *(
+        name for p in sorted(set(providers)) if p in HTTP_PROVIDERS
+        for name in (HTTP_PROVIDERS[p][0], SDK_IMPORTS[p])))
+    for _ in range(jobs):  # each submit with no idle worker starts one
+        pool.submit(_warm_worker, modules)
     _shared_pool = pool
     try:
         yield

@@ -26,6 +26,10 @@ _UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069\
                      "\ud800-\udfff]")
 
 
+# The same characters but tab and newline, for text shown over several lines.
+_UNSAFE_MULTILINE = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e"
+                               "\u2066-\u2069\ufeff\ud800-\udfff]")
+
 _NAMED = {"\n": "\\n", "\t": "\\t", "\r": "\\r"}
 
 
@@ -41,13 +45,11 @@ def safe_text(text: str, *, multiline: bool = False) -> str:
     """`text` with every control character and lone surrogate written as an escape (\\x1b,
     \\n, \\ud800 ...); printable text, non-ASCII letters included, is unchanged. With
     `multiline`, newlines and tabs stay (for a reply shown in full, as `show-cassette` does)."""
-    if multiline:
-        return "\n".join(_UNSAFE.sub(_escape_but_tab, line) for line in text.split("\n"))
-    return _UNSAFE.sub(_escape, text)
-
-
-def _escape_but_tab(m: re.Match[str]) -> str:
-    return m.group(0) if m.group(0) == "\t" else _escape(m)
+    # Every unsafe character is "Other" or "Separator" in Unicode, which str.isprintable (one
+    # pass in C) rejects: most text is printable and is returned as it is.
+    if text.isprintable():
+        return text
+    return (_UNSAFE_MULTILINE if multiline else _UNSAFE).sub(_escape, text)
 
 
 def safe_message(message: str) -> str:

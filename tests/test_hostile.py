@@ -559,3 +559,48 @@ def test_the_surrogate_helper_keeps_valid_text():
     assert valid_unicode("a\ud800b\U0001f600") == "a\ufffdb\U0001f600"
     assert json.loads('"\\ud83d\\ude00"') == "\U0001f600" == valid_unicode(json.loads('"\\ud83d\\ude00"'))
 
+
+
+def _escaped_char(char: str) -> str:
+    named = {"\n": "\\n", "\t": "\\t", "\r": "\\r"}
+    if char in named:
+        return named[char]
+    return f"\\x{ord(char):02x}" if ord(char) < 0x100 else f"\\u{ord(char):04x}"
+
+
+def _unsafe(char: str) -> bool:
+    code = ord(char)
+    return (code <= 0x1F or 0x7F <= code <= 0x9F or code in (0x2028, 0x2029, 0xFEFF)
+            or 0x202A <= code <= 0x202E or 0x2066 <= code <= 0x2069 or 0xD800 <= code <= 0xDFFF)
+
+
+@pytest.mark.parametrize(("text", "one_line", "multiline"), [
+    ("plain text, ünïcode", "plain text, ünïcode", "plain text, ünïcode"),
+    ("a\nb\tc", "a\\nb\\tc", "a\nb\tc"),
+    ("\x1b[31m::error", "\\x1b[31m::error", "\\x1b[31m::error"),
+    ("cr\r\n", "cr\\r\\n", "cr\\r\n"),
+    ("\u2028\u202e\ufeff\ud800", "\\u2028\\u202e\\ufeff\\ud800", "\\u2028\\u202e\\ufeff\\ud800"),
+    ("", "", ""),
+])
+def test_safe_text_known_answers(text, one_line, multiline):
+    from benchmark.text import safe_text
+
+    assert safe_text(text) == one_line
+    assert safe_text(text, multiline=True) == multiline
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(alphabet=st.characters(codec=None, exclude_categories=()), max_size=40)
+       | st.lists(st.sampled_from(["\n", "\t", "\r", "\x00", "\x1b", "\x7f", "\x9f", "\xa0",
+                                   "\u2028", "\u202a", "\u2066", "\ufeff", "\ud800", "a", " ",
+                                   "é", "\u200b", "\U0001f600"]), max_size=20).map("".join))
+def test_safe_text_escapes_exactly_the_unsafe_characters(text):
+    """The fast paths (printable text returned as it is; one pass for several lines) give what
+    escaping character by character gives."""
+    from benchmark.text import safe_text
+
+    def by_hand(keep: str) -> str:
+        return "".join(c if c in keep or not _unsafe(c) else _escaped_char(c) for c in text)
+
+    assert safe_text(text) == by_hand("")
+    assert safe_text(text, multiline=True) == by_hand("\n\t")

@@ -84,6 +84,24 @@ def test_playback_runs_the_whole_filter_chain_without_vcrpys_copies():
     assert live.body == b'{"b": 1, "a": 2}'
 
 
+def test_only_patchers_of_libraries_that_are_not_installed_are_skipped():
+    import importlib.util
+
+    from vcr.patch import PATCHER_NAMES
+
+    from benchmark import cassettes
+
+    skipped = cassettes.absent_patchers()
+    assert set(skipped) <= set(PATCHER_NAMES)
+    assert not {"httplib", "requests", "urllib3", "httpx2"} & set(skipped)
+    for name in skipped:
+        assert all(importlib.util.find_spec(m) is None for m in cassettes._OPTIONAL_PATCHERS[name])
+    for name, modules in cassettes._OPTIONAL_PATCHERS.items():
+        if any(importlib.util.find_spec(m) is not None for m in modules):
+            assert name not in skipped
+    assert cassettes.make_vcr(record=False).skip_patchers == skipped
+
+
 def test_identical_exchanges_are_stored_once(tmp_path):
     with BaselineServer() as server:
         record(tmp_path, cfg(trials=3), server.start())

@@ -202,7 +202,7 @@ def replay(paths, out, jobs, quiet, reuse):  # type: ignore[no-untyped-def]
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; replay one run at a time with it")
     tables = []
-    with worker_pool(jobs):  # one pool of workers for every run
+    with worker_pool(jobs, _providers([f for f, _ in folders])):  # one pool for every run
         for folder, explicit in folders:
             if _skip_unfinished(folder, explicit):
                 continue
@@ -268,6 +268,29 @@ def show_cassette(path: str, as_json: bool) -> None:
                 show(f"--- usage: {json.dumps(rdata['usage'], sort_keys=True)}")
         except (ValueError, AttributeError, TypeError):
             show(text)
+
+
+def _providers(folders: list[Path]) -> set[str]:
+    """The providers the runs' configs name ("openai" ...), for warming the workers; a run.json
+    that cannot be read names none (verify or replay then reports it)."""
+    import stat
+
+    from benchmark.limits import MAX_FILE_BYTES
+    from benchmark.runs.rundir import read_json
+
+    found = set()
+    for folder in folders:
+        path = folder / "run.json"
+        try:
+            info = path.lstat()  # a link or a device is not read here (verify refuses it)
+            if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_FILE_BYTES:
+                continue
+            model = read_json(path)["config"]["model"]
+        except Exception:  # noqa: BLE001 - reported by the check that reads it properly
+            continue
+        if isinstance(model, str):
+            found.add(model.partition(":")[0])
+    return found
 
 
 def _verify_each(folders: list[Path], jobs: int,
@@ -341,8 +364,8 @@ def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; verify one run at a time with it")
     rows = []
-    with worker_pool(jobs):  # one pool of workers for every run
-        todo = [folder for folder, explicit in folders if not _skip_unfinished(folder, explicit)]
+    todo = [folder for folder, explicit in folders if not _skip_unfinished(folder, explicit)]
+    with worker_pool(jobs, _providers(todo)):  # one pool of workers for every run
         for folder, result in _verify_each(todo, jobs, Path(out) if out else None):
             for w in result["warnings"]:
                 click.echo(f"warning: {safe_message(w)}", err=True)

@@ -13,6 +13,7 @@ HTTP_PROVIDERS: dict[str, tuple[str, str, str | None]] = {
     "gemini": ("benchmark.providers.gemini_provider", "GeminiModel", "gemini"),
 }
 SDK_MODULES = {"anthropic": "anthropic", "gemini": "google.genai"}
+SDK_IMPORTS = {"openai": "openai", **SDK_MODULES}  # the module each provider's SDK is
 
 
 def split_name(name: str) -> tuple[str, str]:
