@@ -72,8 +72,11 @@ _MIME_KEYS = ("media_type", "mime_type", "mimeType")
 
 
 def _digest(png: bytes) -> str:
-    from benchmark.hints.image import pixel_digest
+    from benchmark.hints.image import drawn_pixel_digest, pixel_digest
 
+    drawn = drawn_pixel_digest(png)  # an image this replay or recording drew itself
+    if drawn is not None:
+        return drawn
     try:
         return pixel_digest(png)
     except ValueError as exc:  # an image in a stored request of a submitted run

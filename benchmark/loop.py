@@ -19,7 +19,7 @@ from typing import Any
 
 from benchmark.checker import check_path
 from benchmark.checker.verdict import Verdict
-from benchmark.geometry.numbers import format_decimal
+from benchmark.geometry.decimal_text import decimal_text
 from benchmark.geometry.polygon import Point
 from benchmark.hints.bundle import build_hints, hints_to_json
 from benchmark.problems.model import Problem
@@ -83,7 +83,7 @@ def _message_json(m: Message) -> dict[str, Any]:
 
 
 def _pts(path: tuple[Point, ...]) -> list[list[str]]:
-    return [[format_decimal(x), format_decimal(y)] for x, y in path]
+    return [[decimal_text(x), decimal_text(y)] for x, y in path]
 
 
 def failure_reasons(verdict: Verdict | None) -> list[str]:

@@ -10,7 +10,7 @@ from decimal import Decimal
 from fractions import Fraction
 
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from shapes import (
     BIG_POLYGON,
@@ -253,3 +253,23 @@ def test_a_point_is_inside_exactly_when_its_zero_length_segment_meets(vertices, 
     assume(not inside)
     # Outside a convex polygon, some edge has the point strictly on its right.
     assert any(cross(v, w, p) < 0 for v, w in poly.edges)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(-10**9, 10**9), st.integers(0, 12), st.integers(0, 12))
+def test_decimal_text_is_format_decimal_remembered(n, twos, fives):
+    from benchmark.geometry.decimal_text import decimal_text
+
+    value = Fraction(n, 2**twos * 5**fives)
+    assert decimal_text(value) == format_decimal(value)
+    assert decimal_text(value) == format_decimal(value)  # the remembered answer is the same
+    assert decimal_text(value.numerator) == format_decimal(Fraction(value.numerator))
+
+
+def test_decimal_text_refuses_what_does_not_terminate_every_time():
+    from benchmark.geometry.decimal_text import decimal_text
+
+    for _ in range(2):
+        with pytest.raises(NumberError):
+            decimal_text(Fraction(1, 3))
+    assert decimal_text(Fraction(-1, 8)) == "-0.125" and decimal_text(Fraction(0)) == "0"

@@ -266,3 +266,26 @@ def test_every_handcrafted_problem_with_a_path() -> None:
             assert len(image.png) <= 12 * 1024, (problem.id, len(image.png))
             assert pixel_digest(image.png) == image.digest, problem.id
             assert {PALETTE[BLUE], PALETTE[GREEN]} <= colors_of(image), problem.id
+
+
+def test_a_drawn_image_s_digest_is_known_without_decoding_and_equals_the_decoded_one():
+    import io
+
+    from PIL import Image
+
+    from benchmark.hints.image import drawn_pixel_digest, pixel_digest, render_map
+    from benchmark.problems.suites import get_problem
+
+    problem = get_problem("maze")
+    first = render_map(problem, [(Fraction(1, 2), Fraction(7, 2)), (Fraction(3), Fraction(3))])
+    again = render_map(problem, [(Fraction(1, 2), Fraction(7, 2)), (Fraction(3), Fraction(3))])
+    plain = render_map(problem)
+    assert again.png == first.png and plain.png != first.png  # the cached base is not drawn on
+    for image in (first, plain):
+        assert drawn_pixel_digest(image.png) == pixel_digest(image.png) == image.digest
+    # The same pixels in other bytes (re-encoded) are not "drawn here": they are decoded.
+    with Image.open(io.BytesIO(first.png)) as im:
+        buf = io.BytesIO()
+        im.convert("RGB").save(buf, format="PNG")
+    assert drawn_pixel_digest(buf.getvalue()) is None
+    assert pixel_digest(buf.getvalue()) == first.digest

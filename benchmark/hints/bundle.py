@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from benchmark.checker.verdict import Verdict
-from benchmark.geometry.numbers import format_decimal
+from benchmark.geometry.decimal_text import decimal_text
 from benchmark.geometry.polygon import Point
 from benchmark.hints.collision import CollisionHint, collision_hint
 from benchmark.hints.free_space import FreeSpaceHint, free_space_hint
@@ -47,7 +47,7 @@ def build_hints(
 
 
 def _pt(p: Point) -> list[str]:
-    return [format_decimal(p[0]), format_decimal(p[1])]
+    return [decimal_text(p[0]), decimal_text(p[1])]
 
 
 def hints_to_json(h: Hints) -> dict[str, Any]:
@@ -74,7 +74,7 @@ def hints_to_json(h: Hints) -> dict[str, Any]:
     if h.free_space is not None:
         out["free_space"] = {
             "axis": h.free_space.axis,
-            "lines": [{"value": format_decimal(line.value), "points": [_pt(p) for p in line.points]}
+            "lines": [{"value": decimal_text(line.value), "points": [_pt(p) for p in line.points]}
                       for line in h.free_space.lines],
         }
     return out

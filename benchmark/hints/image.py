@@ -334,6 +334,38 @@ def _digest_rgb(width: int, height: int, rgb: bytes) -> str:
     return h.hexdigest()
 
 
+# (id(problem), size) -> (the problem, kept alive so that its id is not reused; its map without
+# a path). The path is drawn last, over everything else, and the rest depends on the problem
+# alone: an episode draws one map per turn, and the grid alone was a fifth of each drawing.
+_BASE_MAPS: dict[tuple[int, int], tuple[Problem, Image.Image]] = {}
+
+
+def _base_map(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
+    """The map of the problem without a path: workspace, grid, sets and obstacles (not to be
+    drawn on; `render_map` draws on a copy)."""
+    key = (id(problem), view.size)
+    hit = _BASE_MAPS.get(key)
+    if hit is not None and hit[0] is problem:
+        return hit[1]
+    im = Image.new("P", (view.size, view.size), WHITE)
+    im.putpalette(_PALETTE_BYTES)
+    draw = ImageDraw.Draw(im)
+    ws = _polygon_pixels(view, mapper, problem.workspace)
+    _fill(draw, ws, WORKSPACE)
+    xmin, xmax, ymin, ymax = problem.workspace.bounds()
+    _draw_grid(draw, view, max(xmax - xmin, ymax - ymin))
+    if len(ws) >= 2:
+        draw.line(ws + ws[:1], fill=DARK)
+    _fill(draw, _polygon_pixels(view, mapper, problem.goal), GREEN)
+    _fill(draw, _polygon_pixels(view, mapper, problem.init), BLUE)
+    for obstacle in problem.obstacles:
+        _fill(draw, _polygon_pixels(view, mapper, obstacle), RED)
+    if len(_BASE_MAPS) >= 64:
+        _BASE_MAPS.clear()
+    _BASE_MAPS[key] = (problem, im)
+    return im
+
+
 def render_map(
     problem: Problem, path: Sequence[Sequence[Any]] | None = None, *, size: int = DEFAULT_SIZE
 ) -> MapImage:
@@ -345,27 +377,25 @@ def render_map(
     mapper = _Mapper(view)
     points = [_as_exact_point(p) for p in path] if path is not None else []
 
-    im = Image.new("P", (size, size), WHITE)
-    im.putpalette(_PALETTE_BYTES)
-    draw = ImageDraw.Draw(im)
-
-    ws = _polygon_pixels(view, mapper, problem.workspace)
-    _fill(draw, ws, WORKSPACE)
-    xmin, xmax, ymin, ymax = problem.workspace.bounds()
-    _draw_grid(draw, view, max(xmax - xmin, ymax - ymin))
-    if len(ws) >= 2:
-        draw.line(ws + ws[:1], fill=DARK)
-    _fill(draw, _polygon_pixels(view, mapper, problem.goal), GREEN)
-    _fill(draw, _polygon_pixels(view, mapper, problem.init), BLUE)
-    for obstacle in problem.obstacles:
-        _fill(draw, _polygon_pixels(view, mapper, obstacle), RED)
+    im = _base_map(problem, view, mapper).copy()
     if points:
-        _draw_path(draw, view, mapper, points)
+        _draw_path(ImageDraw.Draw(im), view, mapper, points)
 
     buf = io.BytesIO()
     im.save(buf, format="PNG", **_PNG_OPTIONS)
     digest = _digest_rgb(size, size, im.convert("RGB").tobytes())
-    return MapImage(png=buf.getvalue(), width=size, height=size, digest=digest)
+    png = buf.getvalue()
+    if size <= MAX_IMAGE_SIDE:
+        if len(_RENDERED) >= 4096:
+            _RENDERED.clear()
+        _RENDERED[hashlib.sha256(png).digest()] = digest
+    return MapImage(png=png, width=size, height=size, digest=digest)
+
+
+# sha256 of a PNG this process drew -> its pixel digest. PNG is lossless, so decoding those
+# bytes gives the pixels the digest was taken from: a request carrying the image (whose
+# stored form names it by pixel digest) need not decode it again.
+_RENDERED: dict[bytes, str] = {}
 
 
 def png_size(data: bytes) -> tuple[int, int] | None:
@@ -373,6 +403,12 @@ def png_size(data: bytes) -> tuple[int, int] | None:
     if len(data) < 24 or data[:8] != b"\x89PNG\r\n\x1a\n" or data[12:16] != b"IHDR":
         return None
     return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def drawn_pixel_digest(png: bytes) -> str | None:
+    """`pixel_digest(png)` without decoding, for PNG bytes that `render_map` made in this
+    process; None for any other bytes."""
+    return _RENDERED.get(hashlib.sha256(png).digest())
 
 
 def pixel_digest(png: bytes) -> str:

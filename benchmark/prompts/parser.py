@@ -151,8 +151,24 @@ def _split_number(token: str) -> tuple[str, str, str, str] | None:
     return sign, whole, frac, exponent
 
 
+# Accepted tokens and their values: a model repeats its numbers from turn to turn (and a
+# Fraction is immutable, so one may be shared). Refused tokens are not kept: their message
+# names the waypoint.
+_TOKEN_VALUES: dict[str, Fraction] = {}
+
+
 def coordinate_value(token: str, waypoint: int) -> Fraction:
     """The exact value of one coordinate token, or a ParseError saying why it is refused."""
+    value = _TOKEN_VALUES.get(token)
+    if value is None:
+        value = _coordinate_value(token, waypoint)
+        if len(_TOKEN_VALUES) >= 1 << 16:
+            _TOKEN_VALUES.clear()
+        _TOKEN_VALUES[token] = value
+    return value
+
+
+def _coordinate_value(token: str, waypoint: int) -> Fraction:
     parts = _split_number(token)
     if parts is None:
         bare = token.lstrip("+-").rsplit(".", 1)[-1].lower()

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import jinja2
 
-from benchmark.geometry.numbers import format_decimal
+from benchmark.geometry.decimal_text import decimal_text
 from benchmark.geometry.polygon import Point, Polygon
 from benchmark.hints.bundle import Hints
 from benchmark.problems.model import Problem
@@ -45,7 +45,7 @@ JSON_REWRITES: dict[str, tuple[tuple[str, str], ...]] = {
 
 
 def format_number(x: Fraction) -> str:
-    return format_decimal(x if type(x) is Fraction else Fraction(x))
+    return decimal_text(x)
 
 
 def format_point(p: Sequence[Fraction]) -> str:
