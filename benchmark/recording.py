@@ -225,6 +225,29 @@ def _warm_worker(modules: tuple[str, ...]) -> None:
             pass
 
 
+def run_providers(folders: Iterable[Path]) -> set[str]:
+    """The providers the runs' configs name ("openai" ...), for warming the workers; a run.json
+    that cannot be read names none (verify or replay then reports it)."""
+    import stat
+
+    from benchmark.limits import MAX_FILE_BYTES
+    from benchmark.runs.rundir import read_json
+
+    found = set()
+    for folder in folders:
+        path = folder / "run.json"
+        try:
+            info = path.lstat()  # a link or a device is not read here (verify refuses it)
+            if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_FILE_BYTES:
+                continue
+            model = read_json(path)["config"]["model"]
+        except Exception:  # noqa: BLE001 - reported by the check that reads it properly
+            continue
+        if isinstance(model, str):
+            found.add(model.partition(":")[0])
+    return found
+
+
 @contextlib.contextmanager
 def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     """One pool of `jobs` worker processes for a whole command (verify or replay of many runs):

@@ -430,6 +430,25 @@ def test_a_build_outside_a_checkout_without_runs_is_refused(tmp_path, monkeypatc
     assert not (tmp_path / "_site").exists()
 
 
+def test_two_workers_earn_the_same_statuses_verifying_two_runs_at_once(sources, runs, tmp_path,
+                                                                        monkeypatch):
+    """With --jobs 2 the runs the cache cannot vouch for are verified two at a time: the same
+    statuses and failures as one at a time, and a failing run fails only itself."""
+    from benchmark.site.collect import collect_runs
+
+    monkeypatch.setenv("HINTBENCH_CACHE_DIR", str(tmp_path / "empty-cache"))
+    tmp = runs["tmp"]
+    lines: list[str] = []
+    again = collect_runs([tmp / "cassettes", tmp / "local", runs["tampered"]], jobs=2,
+                         log=lines.append)
+    assert [(s.path, s.status) for s in again] == [(s.path, s.status) for s in sources]
+    by_name = {s.path.name: s for s in again}
+    assert by_name["acme-tampered"].failure == {s.path.name: s for s in sources}[
+        "acme-tampered"].failure
+    recorded = [s for s in again if s.kind == "recorded"]
+    assert sum("verifying" in line for line in lines) == len(recorded)
+
+
 def test_a_failed_run_makes_the_build_exit_non_zero_unless_allowed(runs, tmp_path, monkeypatch,
                                                                    capsys):
     monkeypatch.chdir(tmp_path)

@@ -195,14 +195,14 @@ def replay(paths, out, jobs, quiet, reuse):  # type: ignore[no-untyped-def]
       hintbench replay cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes)
       hintbench replay --reuse             # after `hintbench verify`: no episode replayed
     """
-    from benchmark.recording import replay_run, worker_pool
+    from benchmark.recording import replay_run, run_providers, worker_pool
     from benchmark.runs.table import format_results_text, run_label
 
     folders = _run_folders(paths)
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; replay one run at a time with it")
     tables = []
-    with worker_pool(jobs, _providers([f for f, _ in folders])):  # one pool for every run
+    with worker_pool(jobs, run_providers([f for f, _ in folders])):  # one pool for all
         for folder, explicit in folders:
             if _skip_unfinished(folder, explicit):
                 continue
@@ -270,29 +270,6 @@ def show_cassette(path: str, as_json: bool) -> None:
             show(text)
 
 
-def _providers(folders: list[Path]) -> set[str]:
-    """The providers the runs' configs name ("openai" ...), for warming the workers; a run.json
-    that cannot be read names none (verify or replay then reports it)."""
-    import stat
-
-    from benchmark.limits import MAX_FILE_BYTES
-    from benchmark.runs.rundir import read_json
-
-    found = set()
-    for folder in folders:
-        path = folder / "run.json"
-        try:
-            info = path.lstat()  # a link or a device is not read here (verify refuses it)
-            if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_FILE_BYTES:
-                continue
-            model = read_json(path)["config"]["model"]
-        except Exception:  # noqa: BLE001 - reported by the check that reads it properly
-            continue
-        if isinstance(model, str):
-            found.add(model.partition(":")[0])
-    return found
-
-
 def _verify_each(folders: list[Path], jobs: int,
                  out: Path | None) -> Iterator[tuple[Path, dict[str, Any]]]:
     """(folder, verify_run's result) for each folder, in order; the first failure is raised.
@@ -351,7 +328,7 @@ def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
       hintbench verify cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes
       hintbench verify --shard 1/2          # the runs of shard 1 of 2; -> verified
     """
-    from benchmark.recording import worker_pool
+    from benchmark.recording import run_providers, worker_pool
     from benchmark.runs.rundir import read_json
     from benchmark.runs.table import format_results_text
 
@@ -365,7 +342,7 @@ def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
         raise BadInputError("--out names one run directory; verify one run at a time with it")
     rows = []
     todo = [folder for folder, explicit in folders if not _skip_unfinished(folder, explicit)]
-    with worker_pool(jobs, _providers(todo)):  # one pool of workers for every run
+    with worker_pool(jobs, run_providers(todo)):  # one pool of workers for every run
         for folder, result in _verify_each(todo, jobs, Path(out) if out else None):
             for w in result["warnings"]:
                 click.echo(f"warning: {safe_message(w)}", err=True)

@@ -146,17 +146,62 @@ def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
 def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lambda _m: None
                  ) -> list[RunSource]:
     """Classify, verify (when the cache has no pass) and return the runs, in the order found."""
-    from benchmark.recording import worker_pool
+    from benchmark.recording import run_providers, worker_pool
 
-    with worker_pool(jobs):  # one pool for every run the cache cannot vouch for
-        sources = _collect(find_run_paths(paths), jobs, log)
+    found = find_run_paths(paths)
+    with worker_pool(jobs, run_providers(found)):  # one pool for every run to verify
+        sources = _collect(found, jobs, log)
     return sources
+
+
+def _verify_missing(paths: Sequence[Path], jobs: int, log: Log) -> dict[Path, str]:
+    """Verify the complete recorded runs the verification cache cannot vouch for, before any is
+    classified; returns the failures by path. With several workers two runs are verified at
+    once, as `hintbench verify` does: one run's checks in this process overlap the other's
+    episodes in the pool. A failure fails only its own run (the site shows it as failed)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from benchmark import verify_cache
+    from benchmark.recording import cancel_queued_episodes
+    from benchmark.verify import verify_run
+
+    todo = []
+    for path in paths:
+        doc = _read(path)
+        if doc.get("status") == "complete" and doc.get("results") and "transcribed" not in doc \
+                and _is_recorded(path, doc) and verify_cache.lookup(path, doc) is None:
+            todo.append(path)
+
+    def one(path: Path) -> str | None:
+        log(f"verifying {path} (not verified by this hintbench yet)")
+        try:
+            verify_run(path, jobs=jobs)
+        except HintbenchError as exc:
+            return str(exc)
+        return None
+
+    if jobs <= 1 or len(todo) <= 1:
+        results = [one(path) for path in todo]
+    else:
+        threads = ThreadPoolExecutor(max_workers=2, thread_name_prefix="verify")
+        futures = [threads.submit(one, path) for path in todo]
+        try:
+            results = [f.result() for f in futures]
+        except BaseException:  # an interrupt: start no other run, drop the queued episodes
+            for f in futures:
+                f.cancel()
+            cancel_queued_episodes()
+            raise
+        finally:
+            threads.shutdown(wait=True)
+    return {path: failure for path, failure in zip(todo, results, strict=True) if failure}
 
 
 def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
     from benchmark.sealing import run_hash
 
     sources: list[RunSource] = []
+    failures = _verify_missing(paths, jobs, log)
     for path in paths:
         doc = _read(path)
         if doc.get("status") != "complete" or not doc.get("results"):
@@ -169,7 +214,8 @@ def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
             sources.append(RunSource("transcribed", path, doc,
                                      "failed" if failure else "transcribed", path, None, failure))
         elif _is_recorded(path, doc):
-            status, run_dir, failure = earn_status(path, doc, jobs=jobs, log=log)
+            status, run_dir, failure = ("failed", None, failures[path]) if path in failures \
+                else earn_status(path, doc, jobs=jobs, log=log)
             if failure:
                 log(f"warning: {path} failed verification, so it is shown as failed and never "
                     f"ranked: {failure}")
