@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import hashlib
 import os
 import platform
@@ -38,13 +39,21 @@ def request_affecting(provider: str) -> tuple[str, ...]:
 
 
 def package_versions() -> dict[str, str | None]:
-    out: dict[str, str | None] = {}
+    """The installed version of each tracked package (None when it is not installed)."""
+    return dict(_installed_versions())
+
+
+@functools.cache
+def _installed_versions() -> tuple[tuple[str, str | None], ...]:
+    # Read once a process: each lookup scans the installed distributions' metadata, and a
+    # site build asks once per run (what is installed does not change under a command).
+    out = []
     for name in TRACKED_PACKAGES:
         try:
-            out[name] = metadata.version(name)
+            out.append((name, metadata.version(name)))
         except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
+            out.append((name, None))
+    return tuple(out)
 
 
 def git_commit() -> tuple[str | None, bool | None]:

@@ -154,23 +154,30 @@ def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lamb
     return sources
 
 
-def _verify_missing(paths: Sequence[Path], jobs: int, log: Log) -> dict[Path, str]:
+def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
+                    ) -> tuple[dict[Path, str], dict[Path, Any]]:
     """Verify the complete recorded runs the verification cache cannot vouch for, before any is
-    classified; returns the failures by path. With several workers two runs are verified at
-    once, as `hintbench verify` does: one run's checks in this process overlap the other's
-    episodes in the pool. A failure fails only its own run (the site shows it as failed)."""
+    classified; returns the failures and the cache entries, by path. With several workers two
+    runs are verified at once, as `hintbench verify` does: one run's checks in this process
+    overlap the other's episodes in the pool. A failure fails only its own run (the site shows
+    it as failed)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from benchmark import verify_cache
     from benchmark.recording import cancel_queued_episodes
     from benchmark.verify import verify_run
 
-    todo = []
+    todo, entries, docs = [], {}, {}
     for path in paths:
         doc = _read(path)
         if doc.get("status") == "complete" and doc.get("results") and "transcribed" not in doc \
-                and _is_recorded(path, doc) and verify_cache.lookup(path, doc) is None:
-            todo.append(path)
+                and _is_recorded(path, doc):
+            entry = verify_cache.lookup(path, doc)
+            if entry is None:
+                todo.append(path)
+                docs[path] = doc
+            else:
+                entries[path] = entry
 
     def one(path: Path) -> str | None:
         log(f"verifying {path} (not verified by this hintbench yet)")
@@ -194,14 +201,23 @@ def _verify_missing(paths: Sequence[Path], jobs: int, log: Log) -> dict[Path, st
             raise
         finally:
             threads.shutdown(wait=True)
-    return {path: failure for path, failure in zip(todo, results, strict=True) if failure}
+    failures = {}
+    for path, failure in zip(todo, results, strict=True):
+        entry = None if failure else verify_cache.lookup(path, docs[path])
+        if entry is not None:
+            entries[path] = entry
+        elif not failure:  # verified, but the cache could not be written or read back
+            failures[path] = "verified, but the verification cache could not be read"
+        else:
+            failures[path] = failure
+    return failures, entries
 
 
 def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
     from benchmark.sealing import run_hash
 
     sources: list[RunSource] = []
-    failures = _verify_missing(paths, jobs, log)
+    failures, entries = _verify_missing(paths, jobs, log)
     for path in paths:
         doc = _read(path)
         if doc.get("status") != "complete" or not doc.get("results"):
@@ -214,13 +230,18 @@ def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
             sources.append(RunSource("transcribed", path, doc,
                                      "failed" if failure else "transcribed", path, None, failure))
         elif _is_recorded(path, doc):
-            status, run_dir, failure = ("failed", None, failures[path]) if path in failures \
-                else earn_status(path, doc, jobs=jobs, log=log)
+            entry = entries.get(path)
+            if entry is not None:  # the run hash is part of the entry's key: the same files
+                status, run_dir, failure = "verified", entry.replay_dir, None
+                hashed = entry.record.get("run_hash") or run_hash(path)
+            else:
+                status, run_dir, failure = ("failed", None, failures[path]) \
+                    if path in failures else earn_status(path, doc, jobs=jobs, log=log)
+                hashed = run_hash(path)
             if failure:
                 log(f"warning: {path} failed verification, so it is shown as failed and never "
                     f"ranked: {failure}")
-            sources.append(RunSource("recorded", path, doc, status, run_dir, run_hash(path),
-                                     failure))
+            sources.append(RunSource("recorded", path, doc, status, run_dir, hashed, failure))
         else:
             if not (path / "episodes").is_dir() or (path / "episodes").is_symlink():
                 raise BadInputError(f"{path} has a run.json but no episodes/: not a run directory")
