@@ -35,11 +35,21 @@ def register_secret(value: str) -> None:
         _registered.add(value)
 
 
+_sorted_values: tuple[tuple[Any, ...], list[str]] = ((), [])
+
+
 def _secret_values() -> list[str]:
-    values = {os.environ.get(v) or "" for v in SECRET_ENV_VARS} | _registered
-    # Longest first, so a key that contains another is replaced whole.
-    return sorted((v for v in values if len(v) >= _MIN_SECRET_CHARS and v != DUMMY_KEY),
-                  key=lambda v: (-len(v), v))
+    global _sorted_values
+    # Every reply and every stored body is redacted: the sorted list is kept while the four
+    # variables and the registered keys are unchanged (a test may set a variable at any time).
+    current = (*(os.environ.get(v) or "" for v in SECRET_ENV_VARS), len(_registered))
+    if current != _sorted_values[0]:
+        values = set(current[:-1]) | _registered
+        # Longest first, so a key that contains another is replaced whole.
+        _sorted_values = (current, sorted(
+            (v for v in values if len(v) >= _MIN_SECRET_CHARS and v != DUMMY_KEY),
+            key=lambda v: (-len(v), v)))
+    return _sorted_values[1]
 
 
 def redact_secrets(text: str) -> str:

@@ -604,3 +604,19 @@ def test_safe_text_escapes_exactly_the_unsafe_characters(text):
 
     assert safe_text(text) == by_hand("")
     assert safe_text(text, multiline=True) == by_hand("\n\t")
+
+
+def test_redaction_follows_the_environment_as_it_changes(monkeypatch):
+    from benchmark.secrets import redact_secrets, register_secret
+
+    key = "sk-test-" + "k" * 30
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    assert redact_secrets(f"echo {key}") == f"echo {key}"
+    monkeypatch.setenv("OPENAI_API_KEY", key)
+    assert redact_secrets(f"echo {key}") == "echo REDACTED"
+    monkeypatch.delenv("OPENAI_API_KEY")
+    assert redact_secrets(f"echo {key}") == f"echo {key}"
+    other = "registered-" + "r" * 20
+    assert redact_secrets(other) == other
+    register_secret(other)
+    assert redact_secrets(other) == "REDACTED"

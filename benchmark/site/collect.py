@@ -155,37 +155,36 @@ def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lamb
 
 
 def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
-                    ) -> tuple[dict[Path, str], dict[Path, Any]]:
+                    ) -> tuple[dict[Path, str], dict[Path, tuple[Path, str]]]:
     """Verify the complete recorded runs the verification cache cannot vouch for, before any is
-    classified; returns the failures and the cache entries, by path. With several workers two
-    runs are verified at once, as `hintbench verify` does: one run's checks in this process
-    overlap the other's episodes in the pool. A failure fails only its own run (the site shows
-    it as failed)."""
+    classified. Returns the failures, and (the verified replay's run directory, the run hash)
+    of every other complete recorded run, by path. With several workers two runs are verified
+    at once, as `hintbench verify` does: one run's checks in this process overlap the other's
+    episodes in the pool. A failure fails only its own run (the site shows it as failed)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from benchmark import verify_cache
     from benchmark.recording import cancel_queued_episodes
     from benchmark.verify import verify_run
 
-    todo, entries, docs = [], {}, {}
+    todo: list[Path] = []
+    passed: dict[Path, tuple[Path, str]] = {}
     for path in paths:
         doc = _read(path)
         if doc.get("status") == "complete" and doc.get("results") and "transcribed" not in doc \
                 and _is_recorded(path, doc):
-            entry = verify_cache.lookup(path, doc)
-            if entry is None:
+            entry = verify_cache.lookup(path, doc)  # its key holds the run hash: these files
+            if entry is None or not isinstance(entry.record.get("run_hash"), str):
                 todo.append(path)
-                docs[path] = doc
             else:
-                entries[path] = entry
+                passed[path] = (entry.replay_dir, entry.record["run_hash"])
 
-    def one(path: Path) -> str | None:
+    def one(path: Path) -> dict[str, Any] | str:
         log(f"verifying {path} (not verified by this hintbench yet)")
         try:
-            verify_run(path, jobs=jobs)
+            return verify_run(path, jobs=jobs)  # it says where the cache keeps the replay
         except HintbenchError as exc:
             return str(exc)
-        return None
 
     if jobs <= 1 or len(todo) <= 1:
         results = [one(path) for path in todo]
@@ -202,15 +201,12 @@ def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
         finally:
             threads.shutdown(wait=True)
     failures = {}
-    for path, failure in zip(todo, results, strict=True):
-        entry = None if failure else verify_cache.lookup(path, docs[path])
-        if entry is not None:
-            entries[path] = entry
-        elif not failure:  # verified, but the cache could not be written or read back
-            failures[path] = "verified, but the verification cache could not be read"
+    for path, result in zip(todo, results, strict=True):
+        if isinstance(result, str):
+            failures[path] = result
         else:
-            failures[path] = failure
-    return failures, entries
+            passed[path] = (Path(result["replay_dir"]), result["run_hash"])
+    return failures, passed
 
 
 def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
@@ -230,10 +226,9 @@ def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
             sources.append(RunSource("transcribed", path, doc,
                                      "failed" if failure else "transcribed", path, None, failure))
         elif _is_recorded(path, doc):
-            entry = entries.get(path)
-            if entry is not None:  # the run hash is part of the entry's key: the same files
-                status, run_dir, failure = "verified", entry.replay_dir, None
-                hashed = entry.record.get("run_hash") or run_hash(path)
+            if path in entries:
+                status, failure = "verified", None
+                run_dir, hashed = entries[path]
             else:
                 status, run_dir, failure = ("failed", None, failures[path]) \
                     if path in failures else earn_status(path, doc, jobs=jobs, log=log)
