@@ -175,8 +175,32 @@ def _gz(data: bytes) -> bytes:
     return gzip.compress(data, compresslevel=9, mtime=0)
 
 
+# A compressed file up to this size is read whole and inflated in one call (most of a
+# verify's reads: one small exchange each); anything else streams through gzip.GzipFile.
+_ONE_CALL_GZ_BYTES = 1 << 20
+
+
 def read_gz(path: Path, limit: int = MAX_CASSETTE_BYTES) -> bytes:
     """Decompress a gzip file, refusing more than `limit` bytes (cassettes are untrusted)."""
+    try:
+        with open(path, "rb") as fh:
+            packed = fh.read(_ONE_CALL_GZ_BYTES + 1)
+    except OSError as exc:
+        raise CassetteError(f"{path}: not a readable gzip file ({exc})") from None
+    if len(packed) <= _ONE_CALL_GZ_BYTES:
+        inflate = zlib.decompressobj(wbits=31)  # a gzip member, its CRC and length checked
+        try:
+            data = inflate.decompress(packed, limit + 1)
+        except zlib.error:
+            data = None  # refused below, by the reader that names the fault
+        if data is not None and len(data) > limit:
+            raise CassetteError(f"{path}: larger than {limit} bytes when decompressed")
+        if data is not None and inflate.eof and not inflate.unused_data:
+            return data  # exactly one complete member: what GzipFile would return
+    return _read_gz_streaming(path, limit)
+
+
+def _read_gz_streaming(path: Path, limit: int) -> bytes:
     try:
         with gzip.open(path, "rb") as fh:
             data = fh.read(limit + 1)

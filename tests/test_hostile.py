@@ -620,3 +620,35 @@ def test_redaction_follows_the_environment_as_it_changes(monkeypatch):
     assert redact_secrets(other) == other
     register_secret(other)
     assert redact_secrets(other) == "REDACTED"
+
+
+def _member(data: bytes) -> bytes:
+    return gzip.compress(data, mtime=0)
+
+
+@pytest.mark.parametrize("packed", [
+    _member(b'{"a": 1}'),  # the usual case: one member
+    _member(b"x" * 5000) + _member(b"y" * 10),  # two members: GzipFile reads both
+    _member(b"hello")[:-3],  # truncated: no complete trailer
+    _member(b"hello")[:-8] + b"\0" * 8,  # a wrong CRC and length
+    _member(b"hello") + b"trailing bytes",  # garbage after the member
+    b"not gzip at all",
+    b"",
+    _member(b"z" * 3000),  # over the limit below once inflated
+], ids=["one", "two-members", "truncated", "bad-crc", "trailing", "not-gzip", "empty", "bomb"])
+def test_reading_a_gzip_file_in_one_call_answers_as_the_streaming_reader(packed, tmp_path):
+    """read_gz inflates a small file in one call; whatever the bytes, it returns what GzipFile
+    returns, or refuses what it refuses (both as a CassetteError)."""
+    from benchmark.cassettes import CassetteError, _read_gz_streaming, read_gz
+
+    path = tmp_path / "blob.json.gz"
+    path.write_bytes(packed)
+    limit = 2_000 if packed == _member(b"z" * 3000) else 100_000
+
+    def outcome(reader):  # type: ignore[no-untyped-def]
+        try:
+            return ("data", reader(path, limit))
+        except CassetteError as exc:
+            return ("refused", "larger than" in str(exc))
+
+    assert outcome(read_gz) == outcome(_read_gz_streaming)
