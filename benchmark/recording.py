@@ -255,9 +255,10 @@ def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     block use it whatever `jobs` they are given; it is shut down, and every worker gone, when
     the block ends. With jobs <= 1 every episode runs in this process.
 
-    The workers start at once and import the episode code and the SDKs of `providers` (the
-    runs' providers, e.g. "openai") while this process does its own checks of the first runs,
-    instead of after them."""
+    Given `providers` (the runs' providers, e.g. "openai"), the workers start at once and
+    import the episode code and those SDKs while this process does its own checks of the first
+    runs, instead of after them; without, they start with the first episode (a command that
+    may find nothing to replay starts none)."""
     global _shared_pool
     if jobs <= 1 or _shared_pool is not None:
         yield
@@ -267,10 +268,11 @@ def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     ctx = mp.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
                                initargs=(None, None, os.getpid()))
+    providers = sorted(set(providers))
     modules = ("benchmark.loop", "benchmark.cassettes", "vcr.cassette", *(
-        name for p in sorted(set(providers)) if p in HTTP_PROVIDERS
+        name for p in providers if p in HTTP_PROVIDERS
         for name in (HTTP_PROVIDERS[p][0], SDK_IMPORTS[p])))
-    for _ in range(jobs):  # each submit with no idle worker starts one
+    for _ in range(jobs if providers else 0):  # each submit with no idle worker starts one
         pool.submit(_warm_worker, modules)
     _shared_pool = pool
     try:

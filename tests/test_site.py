@@ -449,6 +449,22 @@ def test_two_workers_earn_the_same_statuses_verifying_two_runs_at_once(sources, 
     assert sum("verifying" in line for line in lines) == len(recorded)
 
 
+def test_a_warm_build_with_two_workers_starts_no_worker(sources, runs, monkeypatch):
+    """When the cache vouches for every run, --jobs 2 verifies nothing and spawns nothing."""
+    from benchmark import recording
+    from benchmark.site.collect import collect_runs
+
+    def no_pool(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        raise AssertionError("a worker pool was started for a warm build")
+
+    monkeypatch.setattr(recording, "ProcessPoolExecutor", no_pool)
+    tmp = runs["tmp"]
+    good = [tmp / "cassettes", tmp / "local"]  # the tampered run is never cached: left out
+    again = collect_runs(good, jobs=2)
+    assert [(s.path, s.status) for s in again] == [
+        (s.path, s.status) for s in sources if s.path.name != "acme-tampered"]
+
+
 def test_a_failed_run_makes_the_build_exit_non_zero_unless_allowed(runs, tmp_path, monkeypatch,
                                                                    capsys):
     monkeypatch.chdir(tmp_path)

@@ -202,7 +202,8 @@ def replay(paths, out, jobs, quiet, reuse):  # type: ignore[no-untyped-def]
     if out and len(folders) > 1:
         raise BadInputError("--out names one run directory; replay one run at a time with it")
     tables = []
-    with worker_pool(jobs, run_providers([f for f, _ in folders])):  # one pool for all
+    # One pool for every run; with --reuse it may find nothing to replay, so it starts lazily.
+    with worker_pool(jobs, () if reuse else run_providers([f for f, _ in folders])):
         for folder, explicit in folders:
             if _skip_unfinished(folder, explicit):
                 continue

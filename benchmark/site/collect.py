@@ -146,12 +146,7 @@ def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
 def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lambda _m: None
                  ) -> list[RunSource]:
     """Classify, verify (when the cache has no pass) and return the runs, in the order found."""
-    from benchmark.recording import run_providers, worker_pool
-
-    found = find_run_paths(paths)
-    with worker_pool(jobs, run_providers(found)):  # one pool for every run to verify
-        sources = _collect(found, jobs, log)
-    return sources
+    return _collect(find_run_paths(paths), jobs, log)
 
 
 def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
@@ -164,7 +159,7 @@ def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
     from concurrent.futures import ThreadPoolExecutor
 
     from benchmark import verify_cache
-    from benchmark.recording import cancel_queued_episodes
+    from benchmark.recording import cancel_queued_episodes, run_providers, worker_pool
     from benchmark.verify import verify_run
 
     todo: list[Path] = []
@@ -186,20 +181,25 @@ def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
         except HintbenchError as exc:
             return str(exc)
 
-    if jobs <= 1 or len(todo) <= 1:
-        results = [one(path) for path in todo]
+    results: list[dict[str, Any] | str] = []
+    if not todo:  # a warm build: the cache vouches for every run, and no worker starts
+        pass
+    elif jobs <= 1 or len(todo) == 1:
+        with worker_pool(jobs, run_providers(todo)):
+            results = [one(path) for path in todo]
     else:
-        threads = ThreadPoolExecutor(max_workers=2, thread_name_prefix="verify")
-        futures = [threads.submit(one, path) for path in todo]
-        try:
-            results = [f.result() for f in futures]
-        except BaseException:  # an interrupt: start no other run, drop the queued episodes
-            for f in futures:
-                f.cancel()
-            cancel_queued_episodes()
-            raise
-        finally:
-            threads.shutdown(wait=True)
+        with worker_pool(jobs, run_providers(todo)):  # one pool for every run verified
+            threads = ThreadPoolExecutor(max_workers=2, thread_name_prefix="verify")
+            futures = [threads.submit(one, path) for path in todo]
+            try:
+                results = [f.result() for f in futures]
+            except BaseException:  # an interrupt: start no other run, drop queued episodes
+                for f in futures:
+                    f.cancel()
+                cancel_queued_episodes()
+                raise
+            finally:
+                threads.shutdown(wait=True)
     failures = {}
     for path, result in zip(todo, results, strict=True):
         if isinstance(result, str):
