@@ -19,7 +19,7 @@ import os
 import re
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -283,6 +283,27 @@ def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     finally:
         _shared_pool = None
         pool.shutdown(wait=True)
+
+
+def two_at_a_time(work: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[Any]:
+    """`work(item)` for each item, in order, two at a time in threads that share the command's
+    worker pool (`verify` and a site build verify runs so: one run's checks in this process
+    overlap the other's episodes in the workers). On a failure or an interrupt no other item
+    starts and the pool's queued episodes are dropped, so the run in flight stops at once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    threads = ThreadPoolExecutor(max_workers=2, thread_name_prefix="verify")
+    futures = [threads.submit(work, item) for item in items]
+    try:
+        for future in futures:
+            yield future.result()
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        cancel_queued_episodes()
+        raise
+    finally:
+        threads.shutdown(wait=True)
 
 
 def cancel_queued_episodes() -> None:

@@ -287,24 +287,10 @@ def _verify_each(folders: list[Path], jobs: int,
         for folder in folders:
             yield folder, verify_run(folder, jobs=jobs, out=out)
         return
-    from concurrent.futures import ThreadPoolExecutor
+    from benchmark.recording import two_at_a_time
 
-    from benchmark.recording import cancel_queued_episodes
-
-    threads = ThreadPoolExecutor(max_workers=2, thread_name_prefix="verify")
-    futures = [threads.submit(verify_run, folder, jobs=jobs, out=out) for folder in folders]
-    try:
-        for folder, future in zip(folders, futures, strict=True):
-            yield folder, future.result()
-    except BaseException:
-        # A failure or an interrupt: start no other run, and drop the queued episodes so the
-        # run still in flight stops at once instead of replaying to its end.
-        for future in futures:
-            future.cancel()
-        cancel_queued_episodes()
-        raise
-    finally:
-        threads.shutdown(wait=True)
+    results = two_at_a_time(lambda folder: verify_run(folder, jobs=jobs, out=out), folders)
+    yield from zip(folders, results, strict=True)
 
 
 @click.command()

@@ -51,6 +51,7 @@ from typing import Any
 from PIL import Image, ImageDraw
 
 from benchmark.geometry.polygon import Point, Polygon
+from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.limits import MAX_IMAGE_SIDE
 from benchmark.problems.model import Problem
 
@@ -334,19 +335,20 @@ def _digest_rgb(width: int, height: int, rgb: bytes) -> str:
     return h.hexdigest()
 
 
-# (id(problem), size) -> (the problem, kept alive so that its id is not reused; its map without
-# a path). The path is drawn last, over everything else, and the rest depends on the problem
-# alone: an episode draws one map per turn, and the grid alone was a fifth of each drawing.
-_BASE_MAPS: dict[tuple[int, int], tuple[Problem, Image.Image]] = {}
+# A problem's map without a path, per size. The path is drawn last, over everything else, and
+# the rest depends on the problem alone: an episode draws one map per turn, and the grid alone
+# was a fifth of each drawing.
+_BASE_MAPS: IdentityCache = {}
 
 
 def _base_map(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
     """The map of the problem without a path: workspace, grid, sets and obstacles (not to be
     drawn on; `render_map` draws on a copy)."""
-    key = (id(problem), view.size)
-    hit = _BASE_MAPS.get(key)
-    if hit is not None and hit[0] is problem:
-        return hit[1]
+    return by_identity(_BASE_MAPS, problem, lambda p: _draw_base(p, view, mapper), limit=64,
+                       tag=view.size)
+
+
+def _draw_base(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
     im = Image.new("P", (view.size, view.size), WHITE)
     im.putpalette(_PALETTE_BYTES)
     draw = ImageDraw.Draw(im)
@@ -360,9 +362,6 @@ def _base_map(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
     _fill(draw, _polygon_pixels(view, mapper, problem.init), BLUE)
     for obstacle in problem.obstacles:
         _fill(draw, _polygon_pixels(view, mapper, obstacle), RED)
-    if len(_BASE_MAPS) >= 64:
-        _BASE_MAPS.clear()
-    _BASE_MAPS[key] = (problem, im)
     return im
 
 

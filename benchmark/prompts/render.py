@@ -25,6 +25,7 @@ import jinja2
 from benchmark.geometry.decimal_text import decimal_text
 from benchmark.geometry.polygon import Point, Polygon
 from benchmark.hints.bundle import Hints
+from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.problems.model import Problem
 from benchmark.prompts.example import EXAMPLE_PATH, EXAMPLE_PROBLEM
 
@@ -56,22 +57,13 @@ def format_points(points: Sequence[Point]) -> str:
     return "[" + ", ".join(format_point(p) for p in points) + "]"
 
 
-# id(polygon) -> (the polygon, kept alive so that its id is not reused; its text).
-_POLYGON_TEXT: dict[int, tuple[Polygon, str]] = {}
+_POLYGON_TEXT: IdentityCache = {}
 
 
 def format_polygon(poly: Polygon) -> str:
-    # Cached by identity: every prompt repeats every polygon of its problem, and a key of the
-    # vertices themselves would hash every Fraction again on each lookup (as costly as the
-    # formatting). Polygons are frozen.
-    hit = _POLYGON_TEXT.get(id(poly))
-    if hit is not None and hit[0] is poly:
-        return hit[1]
-    text = format_points(poly.vertices)
-    if len(_POLYGON_TEXT) >= 8192:
-        _POLYGON_TEXT.clear()
-    _POLYGON_TEXT[id(poly)] = (poly, text)
-    return text
+    # Cached by identity: every prompt repeats every polygon of its problem (polygons are
+    # frozen), and a key of the vertices would hash every Fraction again on each lookup.
+    return by_identity(_POLYGON_TEXT, poly, lambda p: format_points(p.vertices), limit=8192)
 
 
 def template_names(answer_format: str = "text") -> list[str]:

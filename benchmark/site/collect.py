@@ -156,10 +156,8 @@ def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
     of every other complete recorded run, by path. With several workers two runs are verified
     at once, as `hintbench verify` does: one run's checks in this process overlap the other's
     episodes in the pool. A failure fails only its own run (the site shows it as failed)."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from benchmark import verify_cache
-    from benchmark.recording import cancel_queued_episodes, run_providers, worker_pool
+    from benchmark.recording import run_providers, two_at_a_time, worker_pool
     from benchmark.verify import verify_run
 
     todo: list[Path] = []
@@ -182,24 +180,10 @@ def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
             return str(exc)
 
     results: list[dict[str, Any] | str] = []
-    if not todo:  # a warm build: the cache vouches for every run, and no worker starts
-        pass
-    elif jobs <= 1 or len(todo) == 1:
-        with worker_pool(jobs, run_providers(todo)):
-            results = [one(path) for path in todo]
-    else:
+    if todo:  # in a warm build the cache vouches for every run, and no worker starts
         with worker_pool(jobs, run_providers(todo)):  # one pool for every run verified
-            threads = ThreadPoolExecutor(max_workers=2, thread_name_prefix="verify")
-            futures = [threads.submit(one, path) for path in todo]
-            try:
-                results = [f.result() for f in futures]
-            except BaseException:  # an interrupt: start no other run, drop queued episodes
-                for f in futures:
-                    f.cancel()
-                cancel_queued_episodes()
-                raise
-            finally:
-                threads.shutdown(wait=True)
+            results = [one(path) for path in todo] if jobs <= 1 or len(todo) == 1 \
+                else list(two_at_a_time(one, todo))
     failures = {}
     for path, result in zip(todo, results, strict=True):
         if isinstance(result, str):

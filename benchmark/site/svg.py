@@ -21,14 +21,15 @@ of the collision hint as orange rings, and waypoints outside the workspace as ma
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any, TypeVar
+from typing import Any
 
 from markupsafe import Markup, escape
 
 from benchmark.hints.image import grid_step
+from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.problems.model import Problem
 from benchmark.site.formatting import coord, coord_neg
 
@@ -67,29 +68,13 @@ class Frame:
         return sizes[tenths]
 
 
-T = TypeVar("T")
-
-
-def _per_problem(cache: dict[int, tuple[Problem, T]], problem: Problem,
-                 build: Callable[[Problem], T]) -> T:
-    """`build(problem)`, computed once per problem per build: the cache is keyed by the
-    problem's id and holds the problem, so an id cannot be reused while its entry lives."""
-    hit = cache.get(id(problem))
-    if hit is not None and hit[0] is problem:
-        return hit[1]
-    value = build(problem)
-    if len(cache) > 4096:
-        cache.clear()
-    cache[id(problem)] = (problem, value)
-    return value
-
-
-_FRAME_CACHE: dict[int, tuple[Problem, Frame]] = {}
+# Built once per problem per build (see benchmark/identity_cache.py).
+_FRAME_CACHE: IdentityCache = {}
 
 
 def frame(problem: Problem) -> Frame:
     """The workspace's bounding box with a margin of 4% of its larger side all round."""
-    return _per_problem(_FRAME_CACHE, problem, _frame)
+    return by_identity(_FRAME_CACHE, problem, _frame, limit=4096)
 
 
 def _frame(problem: Problem) -> Frame:
@@ -144,13 +129,13 @@ def _centroid(vertices: Sequence[Point]) -> Point:
             sum((v[1] for v in vertices), Fraction(0)) / n)
 
 
-_BASE_CACHE: dict[int, tuple[Problem, Markup]] = {}
+_BASE_CACHE: IdentityCache = {}
 
 
 def base_defs(problem: Problem) -> Markup:
     """The hidden `<svg>` that defines the problem's base map, once per page; built once per
     problem per build."""
-    return _per_problem(_BASE_CACHE, problem, _base_defs)
+    return by_identity(_BASE_CACHE, problem, _base_defs, limit=4096)
 
 
 def clear_caches() -> None:
