@@ -149,7 +149,7 @@ def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lamb
     return _collect(find_run_paths(paths), jobs, log)
 
 
-def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
+def _verify_missing(docs: dict[Path, dict[str, Any]], jobs: int, log: Log
                     ) -> tuple[dict[Path, str], dict[Path, tuple[Path, str]]]:
     """Verify the complete recorded runs the verification cache cannot vouch for, before any is
     classified. Returns the failures, and (the verified replay's run directory, the run hash)
@@ -162,8 +162,7 @@ def _verify_missing(paths: Sequence[Path], jobs: int, log: Log
 
     todo: list[Path] = []
     passed: dict[Path, tuple[Path, str]] = {}
-    for path in paths:
-        doc = _read(path)
+    for path, doc in docs.items():
         if doc.get("status") == "complete" and doc.get("results") and "transcribed" not in doc \
                 and _is_recorded(path, doc):
             entry = verify_cache.lookup(path, doc)  # its key holds the run hash: these files
@@ -197,9 +196,9 @@ def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
     from benchmark.sealing import run_hash
 
     sources: list[RunSource] = []
-    failures, entries = _verify_missing(paths, jobs, log)
-    for path in paths:
-        doc = _read(path)
+    docs = {path: _read(path) for path in paths}  # every run.json is read once
+    failures, entries = _verify_missing(docs, jobs, log)
+    for path, doc in docs.items():
         if doc.get("status") != "complete" or not doc.get("results"):
             log(f"skipping {path}: the run is not complete")
             continue
