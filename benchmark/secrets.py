@@ -113,19 +113,31 @@ _CANDIDATE = re.compile(r"(?i)sk-|aiza|akia|asia|gh[pousr]_|github_pat_|hf_|bear
                         r"|authorization|x-api-key|x-goog-api-key|key=|\\u")
 
 
-# The same candidates as plain lower-case strings: on ASCII text, `str.lower` plus substring
-# search decides exactly what the case-blind regex decides, about 20x faster (the regex tries
-# every alternative at every position; the scan of a run's files was a second of `verify`).
-# Text with other characters goes to the regex, whose case folding knows more than ASCII
-# (re's IGNORECASE lets U+0131 'ı' match 'i' and U+212A 'K' match 'k').
+# The same candidates as plain lower-case strings: on text whose characters are all below
+# U+0100, `str.lower` plus substring search decides exactly what the case-blind regex decides,
+# about 20x faster (the regex tries every alternative at every position; the scan of a run's
+# files was a second of `verify`). No character U+0080..U+00FF lowers to ASCII or matches an
+# ASCII character under re's IGNORECASE (tests/test_hostile.py checks all 128), so the files
+# `verify` reads as Latin-1 (binary PNGs included) take this path too. Text with other
+# characters goes to the regex, whose case folding knows more (re's IGNORECASE lets U+0131 'ı'
+# match 'i' and U+212A 'K' match 'k').
 _CANDIDATE_TOKENS = ("sk-", "aiza", "akia", "asia", "ghp_", "gho_", "ghu_", "ghs_", "ghr_",
                      "github_pat_", "hf_", "bearer", "cookie", "authorization", "x-api-key",
                      "x-goog-api-key", "key=", "\\u")
 
 
+def _is_latin1(text: str) -> bool:
+    """Every character is below U+0100 (a copy in C: such text is stored one byte a char)."""
+    try:
+        text.encode("latin-1")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
 def may_hide_a_secret(raw: str) -> bool:
     """False when neither `raw` nor its JSON-decoded strings can hold a secret."""
-    if not raw.isascii():
+    if not raw.isascii() and not _is_latin1(raw):
         return _CANDIDATE.search(raw) is not None
     lowered = raw.lower()
     return any(token in lowered for token in _CANDIDATE_TOKENS)

@@ -238,6 +238,26 @@ def test_the_fast_candidate_scan_finds_every_planted_variant_and_its_case_change
             assert may_hide_a_secret(text) == (_CANDIDATE.search(text) is not None) is True
 
 
+def test_no_latin1_character_folds_to_ascii_so_latin1_text_takes_the_fast_scan():
+    """The fast scan covers text below U+0100 (binary files read as Latin-1): that is exact
+    only because none of U+0080..U+00FF lowers to ASCII or matches ASCII case-blind."""
+    import re
+    import string
+
+    from benchmark.secrets import _CANDIDATE, _is_latin1, find_secret, may_hide_a_secret
+
+    for code in range(0x80, 0x100):
+        ch = chr(code)
+        assert not any(c.isascii() for c in ch.lower()), hex(code)
+        assert not any(re.fullmatch("(?i)" + re.escape(a), ch) for a in string.printable), \
+            hex(code)
+    blob = bytes(range(256)).decode("latin-1") * 4
+    assert _is_latin1(blob) and not _is_latin1(blob + "\u0131")
+    planted = blob + "sk-proj-" + "A" * 30 + blob
+    assert may_hide_a_secret(planted) and find_secret(planted) is not None
+    assert may_hide_a_secret(blob) == (_CANDIDATE.search(blob) is not None)
+
+
 def test_non_ascii_text_falls_back_to_the_case_folding_regex():
     from benchmark.secrets import find_secret, may_hide_a_secret
 
@@ -251,7 +271,8 @@ def test_non_ascii_text_falls_back_to_the_case_folding_regex():
                                  "github_PAT_", "hf_", "HF_", "Bearer", "cOOkie", "key=",
                                  "KEY=", "Authorization", "x-API-key", "X-Goog-Api-Key",
                                  "\\u", "\\U", "s", "k", "-", "_", "=", " ", "\\", "u", "a",
-                                 "\u0131", "\u212a", "\u017f", "é"]), max_size=12).map("".join))
+                                 "\u0131", "\u212a", "\u017f", "é", "\xb5", "\xff", "\xc0",
+                                 "\x80", "\x00"]), max_size=12).map("".join))
 def test_the_fast_candidate_scan_agrees_with_the_regex(text):
     from benchmark.secrets import _CANDIDATE, may_hide_a_secret
 

@@ -16,6 +16,7 @@ from typing import Any
 from benchmark.errors import ProblemFileError
 from benchmark.geometry.numbers import NumberError, format_decimal, loads_exact, to_fraction
 from benchmark.geometry.polygon import Polygon, PolygonError, polygons_intersect
+from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.limits import MAX_PROBLEM_BYTES
 from benchmark.problems.model import ID_PATTERN, SCHEMA_VERSION, SUITES, Problem
 
@@ -175,8 +176,18 @@ def dumps_canonical(value: Any, indent: int = 0) -> str:
     return _scalar(value)
 
 
+_DUMPED: IdentityCache = {}
+
+
 def dump_problem(problem: Problem) -> str:
     """The canonical file text of a problem, with its trailing newline."""
+    # Remembered per problem object (a problem is frozen, and nothing edits its metadata
+    # dicts): every replayed run hashes its problems' files (`problems_hash`), which took
+    # ~50 ms per run for the same shipped problems.
+    return by_identity(_DUMPED, problem, _dump, limit=4096)
+
+
+def _dump(problem: Problem) -> str:
     return dumps_canonical(problem_to_dict(problem)) + "\n"
 
 
