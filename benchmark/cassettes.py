@@ -220,6 +220,18 @@ def read_gz_json(path: Path, limit: int = MAX_CASSETTE_BYTES) -> Any:
         raise CassetteError(f"{path}: not valid JSON ({exc})") from None
 
 
+class _Decoded:
+    """A vcrpy serializer for a cassette document that is already decoded."""
+
+    @staticmethod
+    def deserialize(document: Any) -> Any:
+        return document
+
+    @staticmethod
+    def serialize(cassette_dict: Any) -> str:
+        return json.dumps(cassette_dict)
+
+
 class HintbenchPersister:
     """vcrpy persister: gzip JSON cassettes whose exchanges live in a content-addressed store."""
 
@@ -235,9 +247,18 @@ class HintbenchPersister:
         path = Path(cassette_path)
         if not path.is_file():
             raise CassetteNotFoundError()
-        text = json.dumps({"version": 1, "interactions": cassette_interactions(path)})
+        interactions, seen = [], set()
+        for exchange in cassette_interactions(path):
+            # vcrpy converts each response in place: an exchange the episode repeats gets a
+            # copy of its own.
+            interactions.append(exchange if id(exchange) not in seen
+                                else json.loads(json.dumps(exchange)))
+            seen.add(id(exchange))
         try:
-            return deserialize(text, serializer)
+            # The exchanges are already decoded: vcrpy gets them through a serializer that
+            # hands the document over as it is (vcrpy's JSON one would need it as text, which
+            # cost an encode and a decode of every exchange).
+            return deserialize({"version": 1, "interactions": interactions}, _Decoded)
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise CassetteError(f"{path}: malformed exchange ({exc!r})") from None
 

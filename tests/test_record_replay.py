@@ -349,3 +349,30 @@ def test_chat_protocol_with_images_records_and_replays(tmp_path):
     with BaselineServer() as server:
         doc = record(tmp_path, config, server.start())
     assert replay_run(tmp_path / "cassettes" / "r", out=None)["episodes"] == doc["episodes"]
+
+
+def test_a_repeated_exchange_loads_as_its_own_copy(tmp_path):
+    """The persister hands vcrpy decoded exchanges (no text round trip); vcrpy converts each
+    response in place, so an exchange a cassette lists twice must come back as two objects."""
+    import hashlib
+
+    from benchmark import cassettes
+
+    exchange = {"request": {"method": "POST", "uri": "http://h/v1/chat/completions",
+                            "body": '{"a":1}', "headers": {"Content-Type": ["application/json"]}},
+                "response": {"status": {"code": 200, "message": "OK"},
+                             "headers": {"Content-Type": ["application/json"]},
+                             "body": {"string": '{"ok":true}'}}}
+    text = cassettes.canonical_json(exchange).encode("utf-8")
+    sha = hashlib.sha256(text).hexdigest()
+    (tmp_path / "interactions").mkdir()
+    (tmp_path / "interactions" / f"{sha}.json.gz").write_bytes(gzip.compress(text))
+    (tmp_path / "easy").mkdir()
+    path = tmp_path / "easy" / "trial-0.json.gz"
+    doc = {"format": cassettes.FORMAT, "version": 1, "interactions": [sha, sha]}
+    path.write_bytes(gzip.compress(cassettes.canonical_json(doc).encode("utf-8")))
+    requests, responses = cassettes.HintbenchPersister.load_cassette(path, None)
+    assert [r.uri for r in requests] == ["http://h/v1/chat/completions"] * 2
+    assert requests[0].body == requests[1].body == b'{"a":1}'
+    assert responses[0] is not responses[1] and responses[0] == responses[1]
+    assert responses[0]["body"]["string"] == b'{"ok":true}'
