@@ -303,3 +303,34 @@ def test_without_witnesses_keeps_every_pair_and_zeroes_only_the_witnesses():
                for c in stripped.collisions for h in c.hits)
     assert [c.segment for c in stripped.collisions] == [c.segment for c in verdict.collisions]
     assert stripped.valid == verdict.valid and stripped.prefix == verdict.prefix
+
+
+def test_the_verdicts_fast_constructors_build_what_the_dataclasses_build():
+    """assemble_verdict skips the frozen dataclasses' generated __init__: a field added to Hit,
+    SegmentCollision or Verdict (or a __post_init__) that the fast path does not set would make
+    a verdict that compares, hashes or prints differently. Catches the fast path drifting."""
+    import dataclasses
+
+    from benchmark.checker import verdict as v
+
+    witness = (F(1, 3), F(2, 3))
+    for cls, fast, args in ((v.Hit, v._hit, (2, witness)),
+                            (v.SegmentCollision, v._segment_collision, (4, ()))):
+        built, reference = fast(*args), cls(*args)
+        assert type(built) is cls and vars(built) == vars(reference)
+        assert [f.name for f in dataclasses.fields(cls)] == list(vars(built))
+        assert not hasattr(cls, "__post_init__")
+        assert built == reference and hash(built) == hash(reference)
+        assert repr(built) == repr(reference)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            built.hits = ()  # type: ignore[misc]
+    _, problem = build([[0, 0], [1, 0], [1, 1], [0, 1]], [[4, 4], [5, 4], [5, 5], [4, 5]],
+                    [[[2, 0], [3, 0], [3, 5], [2, 5]]])
+    verdict = check_path(problem, parse_path("[[0.5, 0.5], [4.5, 0.5], [4.5, 4.5]]"))
+    assert verdict.collisions and not verdict.valid
+    reference = v.Verdict(**{f.name: getattr(verdict, f.name)
+                             for f in dataclasses.fields(v.Verdict)})
+    assert [f.name for f in dataclasses.fields(v.Verdict)] == list(vars(verdict))
+    assert not hasattr(v.Verdict, "__post_init__")
+    assert verdict == reference and repr(verdict) == repr(reference)
+    assert hash(verdict) == hash(reference)

@@ -166,9 +166,11 @@ class CompiledPolygons:
 
 Lines = list[tuple[int, int, int]]  # (a, b, c): a*x + b*y + c = cross(edge, p - v)
 Box = tuple[int, int, int, int]  # min x, max x, min y, max y (scaled integers)
-# What `_small_path_facts` reads: see CompiledProblem.lines.
-SmallTables = tuple[list[Lines], list[list[tuple[int, int]]], list[tuple[Lines, Box | None]],
-                    list[Box]]
+Region = tuple[Lines, Box | None]
+# One obstacle for `_small_path_facts`: its bounding box (min x, max x, min y, max y), its edge
+# lines and its vertices, flat in one tuple so that the pair loop unpacks it in one step.
+SmallObstacle = tuple[int, int, int, int, Lines, list[tuple[int, int]]]
+SmallTables = tuple[list[SmallObstacle], list[Region]]  # see CompiledProblem.lines
 
 
 def _edge_lines(polygon: Polygon, scale: int) -> Lines:
@@ -201,23 +203,24 @@ class CompiledProblem:
                                                               problem.goal, problem.workspace))
 
     def lines(self, scale: int) -> SmallTables:
-        """(obstacle edge lines, obstacle vertices, (edge lines, box or None) of init, goal and
-        workspace, obstacle bounding boxes) at this scale, as Python integers, for
+        """(per obstacle: bounding box, edge lines and vertices; per region of init, goal and
+        workspace: edge lines and box or None) at this scale, as Python integers, for
         `_small_path_facts`."""
         hit = self._lines.get(scale)
         if hit is None:
             problem = self.problem
-            obstacles = [_edge_lines(o, scale) for o in problem.obstacles]
-            vertices = [[(v[0].numerator * (scale // v[0].denominator),
-                          v[1].numerator * (scale // v[1].denominator)) for v in o.vertices]
-                        for o in problem.obstacles]
+            obstacles = []
+            for o in problem.obstacles:
+                vs = [(v[0].numerator * (scale // v[0].denominator),
+                       v[1].numerator * (scale // v[1].denominator)) for v in o.vertices]
+                obstacles.append((min(x for x, _ in vs), max(x for x, _ in vs),
+                                  min(y for _, y in vs), max(y for _, y in vs),
+                                  _edge_lines(o, scale), vs))
             # An axis-aligned rectangle (the usual workspace, start and goal set) is tested by
             # four comparisons instead of four edge products: the same closed set.
             regions = [(_edge_lines(r, scale), _as_box(r, scale))
                        for r in (problem.init, problem.goal, problem.workspace)]
-            boxes = [(min(x for x, _ in vs), max(x for x, _ in vs),
-                      min(y for _, y in vs), max(y for _, y in vs)) for vs in vertices]
-            hit = (obstacles, vertices, regions, boxes)
+            hit = (obstacles, regions)
             if len(self._lines) > 8:
                 self._lines.clear()
             self._lines[scale] = hit
@@ -340,6 +343,15 @@ def _in_region(region: tuple[Lines, Box | None], x: int, y: int) -> bool:
     return box[0] <= x <= box[1] and box[2] <= y <= box[3]
 
 
+def _in_region_each(region: Region, xs: list[int], ys: list[int]) -> list[bool]:
+    """`_in_region` for every waypoint."""
+    lines, box = region
+    if box is None:
+        return [_inside(lines, x, y) for x, y in zip(xs, ys, strict=True)]
+    lo_x, hi_x, lo_y, hi_y = box
+    return [lo_x <= x <= hi_x and lo_y <= y <= hi_y for x, y in zip(xs, ys, strict=True)]
+
+
 def _small_path_facts(cp: CompiledProblem, xs: list[int], ys: list[int], scale: int,
                       workspace_check: bool) -> PathFacts:
     """`path_facts` for a short path, with the same predicates on Python integers (exact at any
@@ -347,52 +359,47 @@ def _small_path_facts(cp: CompiledProblem, xs: list[int], ys: list[int], scale: 
 
     A pair is first tested on the two coordinate axes (the obstacle's bounding box against the
     segment's, a separating axis like the others, so no verdict changes); most pairs of an LLM's
-    path end there, and a waypoint's edge values are computed only for pairs that get past it.
+    path end there. The edge axes are tried one edge at a time, each endpoint's value computed
+    only as far as needed, so a separated pair usually stops at its first or second edge.
     """
-    obstacle_lines, obstacle_vertices, (init, goal, workspace), boxes = cp.lines(scale)
-    n, m = len(xs), len(obstacle_lines)
-    starts_in_init = _in_region(init, xs[0], ys[0])
-    ends_in_goal = _in_region(goal, xs[-1], ys[-1])
-    inside_ws = [_in_region(workspace, x, y) for x, y in zip(xs, ys, strict=True)] \
-        if workspace_check else [True] * n
+    obstacles, (init, goal, workspace) = cp.lines(scale)
+    n = len(xs)
     x0, y0 = xs[0], ys[0]
-    first_point_hits = [j for j, (lo_x, hi_x, lo_y, hi_y) in enumerate(boxes)
+    starts_in_init = _in_region(init, x0, y0)
+    ends_in_goal = _in_region(goal, xs[-1], ys[-1])
+    inside_ws = _in_region_each(workspace, xs, ys) if workspace_check else [True] * n
+    first_point_hits = [j for j, (lo_x, hi_x, lo_y, hi_y, lines, _) in enumerate(obstacles)
                         if lo_x <= x0 <= hi_x and lo_y <= y0 <= hi_y
-                        and _inside(obstacle_lines[j], x0, y0)]
+                        and _inside(lines, x0, y0)]
     first_point_collides = bool(first_point_hits)
-    hits: list[list[tuple[int, Point]]] = [[] for _ in range(max(n - 1, 1))]
     if n == 1:
         point = (Fraction(x0, scale), Fraction(y0, scale))
-        hits[0] = [(j, point) for j in first_point_hits]
-        return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
-    # values[i][j]: cross(edge, w_i - v) for each edge of obstacle j (< 0: strictly outside).
-    values: list[list[list[int] | None]] = [[None] * m for _ in range(n)]
+        return PathFacts(starts_in_init, ends_in_goal, inside_ws,
+                         [[(j, point) for j in first_point_hits]], first_point_collides)
+    hits: list[list[tuple[int, Point]]] = [[] for _ in range(n - 1)]
+    bx, by = x0, y0
     for s in range(n - 1):
-        ax, ay, bx, by = xs[s], ys[s], xs[s + 1], ys[s + 1]
+        ax, ay = bx, by
+        bx, by = xs[s + 1], ys[s + 1]
         sx0, sx1 = (ax, bx) if ax <= bx else (bx, ax)
         sy0, sy1 = (ay, by) if ay <= by else (by, ay)
-        row_a, row_b = values[s], values[s + 1]
-        for j, (lo_x, hi_x, lo_y, hi_y) in enumerate(boxes):
+        for j, (lo_x, hi_x, lo_y, hi_y, lines, vertices) in enumerate(obstacles):
             if sx1 < lo_x or sx0 > hi_x or sy1 < lo_y or sy0 > hi_y:
                 continue  # coordinate axes: the segment's box misses the obstacle's
-            lines = obstacle_lines[j]
-            va = row_a[j]
-            if va is None:
-                va = row_a[j] = [a * ax + b * ay + c for a, b, c in lines]
-            vb = row_b[j]
-            if vb is None:
-                vb = row_b[j] = [a * bx + b * by + c for a, b, c in lines]
-            for p, q in zip(va, vb, strict=True):
-                if p < 0 and q < 0:
+            for a, b, c in lines:
+                if a * ax + b * ay + c < 0 and a * bx + b * by + c < 0:
                     break  # edge axis: both ends strictly outside one edge
             else:
                 # Segment axis: every vertex strictly on one side of the line ab.
                 la, lb, lc = ay - by, bx - ax, ax * by - ay * bx
-                sides = [la * vx + lb * vy + lc for vx, vy in obstacle_vertices[j]]
+                sides = [la * vx + lb * vy + lc for vx, vy in vertices]
                 if min(sides) > 0 or max(sides) < 0:
                     continue
-                c1 = [q - p for p, q in zip(va, vb, strict=True)]
-                hits[s].append((j, _clip_midpoint(ax, ay, bx - ax, by - ay, va, c1, scale)))
+                # A hit: c0 = cross(edge, a - v) and c1 = cross(edge, b - a) per edge.
+                dx, dy = bx - ax, by - ay
+                c0 = [a * ax + b * ay + c for a, b, c in lines]
+                c1 = [a * dx + b * dy for a, b, _ in lines]
+                hits[s].append((j, _clip_midpoint(ax, ay, dx, dy, c0, c1, scale)))
     return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
 
 

@@ -95,10 +95,29 @@ def segments_of(path: Sequence[Point]) -> list[tuple[Point, Point]]:
     return [(path[i], path[i + 1]) for i in range(len(path) - 1)]
 
 
+# The verdict's frozen dataclasses built without their generated __init__, which sets each
+# field through object.__setattr__ (a Verdict took ~2.8 us, a third of a short path's check):
+# the same instance dict in one update. tests/test_checker_edges.py checks that each builds
+# exactly the fields, and the object, that the dataclass's own constructor builds.
+_new = object.__new__
+
+
+def _hit(obstacle: int, witness: Point) -> Hit:
+    hit = _new(Hit)
+    hit.__dict__.update(obstacle=obstacle, witness=witness)
+    return hit
+
+
+def _segment_collision(segment: int, hits: tuple[Hit, ...]) -> SegmentCollision:
+    collision = _new(SegmentCollision)
+    collision.__dict__.update(segment=segment, hits=hits)
+    return collision
+
+
 def assemble_verdict(path: Sequence[Point], facts: PathFacts, workspace_check: bool) -> Verdict:
     """Build the verdict from an engine's facts. Pure; shared by every engine."""
     collisions = tuple(
-        SegmentCollision(s, tuple(Hit(o, w) for o, w in hits))
+        _segment_collision(s, tuple([_hit(o, w) for o, w in hits]))
         for s, hits in enumerate(facts.hits)
         if hits
     )
@@ -117,7 +136,8 @@ def assemble_verdict(path: Sequence[Point], facts: PathFacts, workspace_check: b
             j = s + 1
         prefix = tuple(path[: j + 1])
     valid = facts.starts_in_init and facts.ends_in_goal and not collisions and not outside
-    return Verdict(
+    verdict = _new(Verdict)
+    verdict.__dict__.update(
         valid=valid,
         starts_in_init=facts.starts_in_init,
         ends_in_goal=facts.ends_in_goal,
@@ -128,6 +148,7 @@ def assemble_verdict(path: Sequence[Point], facts: PathFacts, workspace_check: b
         prefix=prefix,
         workspace_check=workspace_check,
     )
+    return verdict
 
 
 def without_witnesses(verdict: Verdict) -> Verdict:
