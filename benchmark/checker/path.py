@@ -42,11 +42,12 @@ def parse_path(raw: Any, *, allow_strings: bool = False) -> tuple[Point, ...]:
         if not ((type(w) is list or type(w) is tuple or (
                 isinstance(w, Sequence) and not isinstance(w, (str, bytes)))) and len(w) == 2):
             raise PathError(f"waypoint {i + 1} is not an [x, y] pair")
-        if not allow_strings and any(isinstance(c, str) for c in w):
-            raise PathError(f"waypoint {i + 1}: {clip(w[0] if isinstance(w[0], str) else w[1], quote=True)} "
+        x, y = w
+        if not allow_strings and (isinstance(x, str) or isinstance(y, str)):
+            raise PathError(f"waypoint {i + 1}: {clip(x if isinstance(x, str) else y, quote=True)} "
                             "is a string; write numbers without quotes, e.g. [4.5, 0.5]")
         try:
-            points.append((to_fraction(w[0], bounded=True), to_fraction(w[1], bounded=True)))
+            points.append((to_fraction(x, bounded=True), to_fraction(y, bounded=True)))
         except NumberError as exc:
             raise PathError(f"waypoint {i + 1}: {exc}") from None
     return tuple(points)

@@ -13,7 +13,7 @@ from benchmark.checker import check_path, parse_path
 from benchmark.checker.verdict import Verdict
 from benchmark.cli.options import engine_option, json_option, no_workspace_option
 from benchmark.errors import BadInputError, HintbenchError
-from benchmark.geometry.numbers import NumberError, format_exact, loads_exact
+from benchmark.geometry.numbers import NumberError, format_exact, loads_path_numbers
 from benchmark.limits import MAX_PATHS_LINE_BYTES
 from benchmark.problems.suites import resolve_problem
 from benchmark.text import clip
@@ -123,7 +123,7 @@ def _batch_lines(fh: BinaryIO, engine: str, workspace_check: bool, cache: dict[s
                 except UnicodeDecodeError:
                     raise BadInputError("the line is not valid UTF-8") from None
                 try:
-                    item = loads_exact(line)
+                    item = loads_path_numbers(line)
                 except NumberError:
                     problem_ref = _problem_of(line)
                     raise

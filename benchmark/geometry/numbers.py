@@ -30,6 +30,11 @@ MAX_DECIMAL_EXPONENT = MAX_INTEGER_DIGITS - 1  # Decimal.adjusted() of the large
 _MAX_LITERAL_CHARS = MAX_LITERAL_CHARS
 
 
+# |n/d| > MAX_ABS_COORDINATE exactly when |n| > _MAX_ABS * d (d > 0; the limit is an integer).
+_MAX_ABS = MAX_ABS_COORDINATE.numerator
+assert MAX_ABS_COORDINATE.denominator == 1
+
+
 class NumberError(ValueError):
     """A value is not an acceptable exact coordinate; the message says why."""
 
@@ -64,12 +69,63 @@ def loads_exact(text: str) -> Any:
         raise NumberError("the JSON is nested too deeply") from None
 
 
+# Literal text -> what `loads_path_numbers` gives for it; a batch of paths repeats its numbers.
+_PATH_NUMBERS: dict[str, Any] = {}
+_MAX_PATH_NUMBERS = 1 << 16
+
+
+def _path_number(value: Decimal | int) -> Any:
+    """The number's Fraction when it is within the limits on paths, else the number itself."""
+    try:
+        return to_fraction(value, bounded=True)
+    except NumberError:
+        return value  # left for the reader that refuses it, which names it as it always did
+
+
+def _remembered(text: str, parse: Any) -> Any:
+    hit = _PATH_NUMBERS.get(text)
+    if hit is None:
+        hit = _path_number(parse(text))
+        if len(_PATH_NUMBERS) >= _MAX_PATH_NUMBERS:
+            _PATH_NUMBERS.clear()
+        _PATH_NUMBERS[text] = hit
+    return hit
+
+
+def _path_float(text: str) -> Any:
+    return _remembered(text, _parse_float)
+
+
+def _path_int(text: str) -> Any:
+    return _remembered(text, _parse_int)
+
+
+def loads_path_numbers(text: str) -> Any:
+    """`loads_exact` for JSON whose numbers are path coordinates (`check --paths-file` lines).
+
+    A number within the limits on paths (|x| <= 1e6, at most 20 significant digits) comes back
+    as its exact Fraction, remembered by its literal text: parsing a literal through Decimal
+    into a Fraction cost more than checking the path. Any other number comes back as
+    `loads_exact` gives it (a Decimal or an int), so `parse_path` refuses it with the same
+    message; a literal `loads_exact` refuses is refused the same way here.
+    """
+    try:
+        return json.loads(text, parse_float=_path_float, parse_int=_path_int,
+                          parse_constant=_reject_constant)
+    except RecursionError:
+        raise NumberError("the JSON is nested too deeply") from None
+
+
 def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
     """Turn an int, a Decimal, a Fraction or a decimal string into an exact Fraction.
 
     Floats are refused: a binary float is not the decimal the user wrote. With `bounded`, the
     value must satisfy |x| <= 1e6 with at most 20 significant digits (the limits on paths).
     """
+    if type(value) is Fraction:  # what loads_path_numbers gives (and what the core passes)
+        if bounded and abs(value.numerator) > _MAX_ABS * value.denominator:
+            raise NumberError(f"{clip(format_exact(value))} is beyond the limit |x| <= 1e6")
+        return value
     if isinstance(value, Decimal):  # what loads_exact gives: by far the most common, first
         result, digits = _decimal_fraction(value)
     elif isinstance(value, bool):
@@ -95,7 +151,7 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
         raise NumberError(f"{clip(value, quote=True)} is not a number")
     if bounded:
         # |n/d| > M exactly when |n| > M*d (d > 0): integers, cheaper than comparing Fractions.
-        if abs(result.numerator) > MAX_ABS_COORDINATE.numerator * result.denominator:
+        if abs(result.numerator) > _MAX_ABS * result.denominator:
             raise NumberError(f"{clip(format_exact(result))} is beyond the limit |x| <= 1e6")
         if digits is not None and digits > MAX_SIGNIFICANT_DIGITS:
             raise NumberError(

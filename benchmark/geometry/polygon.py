@@ -13,6 +13,7 @@ True
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -54,23 +55,30 @@ class Polygon:
             pts.append((Fraction(x), Fraction(y)))  # type: ignore[call-overload]
         if len(pts) < 3:
             raise PolygonError(f"has {len(pts)} vertices; a polygon needs at least 3")
-        seen: dict[Point, int] = {}
-        for i, p in enumerate(pts):
+        # The tests below run on the vertices times the lcm of their denominators: integers,
+        # with every sign (and every equality) the Fractions' own. Fraction arithmetic made
+        # loading the shipped problems cost ~4 ms each, paid by every command and worker.
+        ints = _scaled(pts)
+        seen: dict[tuple[int, int], int] = {}
+        for i, p in enumerate(ints):
             if p in seen:
                 raise PolygonError(f"vertex {i + 1} repeats vertex {seen[p] + 1}")
             seen[p] = i
-        area2 = signed_area2(pts)
+        n = len(ints)
+        area2 = sum(ints[i][0] * ints[(i + 1) % n][1] - ints[(i + 1) % n][0] * ints[i][1]
+                    for i in range(n))
         if area2 == 0:
             raise PolygonError("has zero area")
         if area2 < 0:
             pts.reverse()
-        n = len(pts)
+            ints.reverse()
         # Convex position: every vertex on the closed left side of every edge. This also
         # rejects self-intersecting orders such as a pentagram, whose turns all go one way.
         for i in range(n):
-            a, b = pts[i], pts[(i + 1) % n]
-            for j in range(n):
-                if cross(a, b, pts[j]) < 0:
+            (ax, ay), (bx, by) = ints[i], ints[(i + 1) % n]
+            ex, ey = bx - ax, by - ay
+            for px, py in ints:
+                if ex * (py - ay) - ey * (px - ax) < 0:
                     raise PolygonError("is not convex")
         return cls(tuple(pts))
 
@@ -140,11 +148,24 @@ def segment_intersects_polygon(a: Point, b: Point, polygon: Polygon) -> bool:
 
 def polygons_intersect(p: Polygon, q: Polygon) -> bool:
     """True when two closed convex polygons share at least one point (separating-axis test)."""
-    for first, second in ((p, q), (q, p)):
-        for a, b in first.edges:
-            if all(cross(a, b, v) < 0 for v in second.vertices):
+    # On integers, as in `from_vertices`: both polygons at one common scale.
+    ints = _scaled([*p.vertices, *q.vertices])
+    pi, qi = ints[:len(p.vertices)], ints[len(p.vertices):]
+    for first, second in ((pi, qi), (qi, pi)):
+        n = len(first)
+        for i in range(n):
+            (ax, ay), (bx, by) = first[i], first[(i + 1) % n]
+            ex, ey = bx - ax, by - ay
+            if all(ex * (vy - ay) - ey * (vx - ax) < 0 for vx, vy in second):
                 return False
     return True
+
+
+def _scaled(points: Sequence[Point]) -> list[tuple[int, int]]:
+    """The points times the lcm of all their denominators, as integer pairs."""
+    scale = math.lcm(*(c.denominator for p in points for c in p))
+    return [(x.numerator * (scale // x.denominator), y.numerator * (scale // y.denominator))
+            for x, y in points]
 
 
 def point_on(a: Point, b: Point, t: Fraction) -> Point:
