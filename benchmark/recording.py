@@ -71,22 +71,49 @@ _budget: Any = None  # a multiprocessing.Value shared by the workers (None: unli
 _max_calls: int | None = None
 
 
-def _init_worker(budget: Any, max_calls: int | None, parent_pid: int | None = None) -> None:
+def _init_worker(budget: Any, max_calls: int | None, parent_pid: int | None = None,
+                 forked_from: tuple[dict[str, str], str] | None = None) -> None:
+    """Set up a worker. `forked_from` (the command's environment and working directory when
+    the pool was made) is given to a worker forked by the pool's fork server, which holds
+    whatever they were when the server started, not what a spawned worker would inherit."""
     global _budget, _max_calls
     _budget, _max_calls = budget, max_calls
+    if forked_from is not None:
+        env, cwd = forked_from
+        os.environ.clear()
+        os.environ.update(env)
+        os.chdir(cwd)
     if parent_pid is not None:
-        threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
-                         name="hintbench-parent-watch").start()
+        threading.Thread(target=_exit_with_parent, args=(parent_pid, forked_from is None),
+                         daemon=True, name="hintbench-parent-watch").start()
 
 
-def _exit_with_parent(parent_pid: int) -> None:
+def _exit_with_parent(parent_pid: int, direct: bool = True) -> None:
     """A worker must not outlive the command: after a `kill -9` of the parent it would go on
     recording (and spending a paid provider's calls), then wait forever for work. When the
-    parent is gone the worker is re-parented, so its parent pid changes: exit at once."""
+    parent is gone the worker is re-parented, so its parent pid changes: exit at once.
+
+    A worker of a fork server (`direct` False) is the server's child. The server exits when the
+    command does (multiprocessing closes its pipe), which re-parents the worker in turn; the
+    command's own pid is watched as well, for a command gone before the worker started."""
+    server = os.getppid()
     while True:
-        if os.getppid() != parent_pid:
+        if direct:
+            if os.getppid() != parent_pid:
+                os._exit(70)
+        elif os.getppid() != server or not _pid_exists(parent_pid):
             os._exit(70)
         time.sleep(0.2)
+
+
+def _pid_exists(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # a process of another user holds the pid: not ours, but there
+        return True
+    return True
 
 
 def _spend_call() -> None:
@@ -265,13 +292,13 @@ def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
         return
     from benchmark.providers.registry import HTTP_PROVIDERS, SDK_IMPORTS
 
-    ctx = mp.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                               initargs=(None, None, os.getpid()))
     providers = sorted(set(providers))
     modules = ("benchmark.loop", "benchmark.cassettes", "vcr.cassette", *(
         name for p in providers if p in HTTP_PROVIDERS
         for name in (HTTP_PROVIDERS[p][0], SDK_IMPORTS[p])))
+    ctx, forked_from = _pool_context(modules)
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                               initargs=(None, None, os.getpid(), forked_from))
     for _ in range(jobs if providers else 0):  # each submit with no idle worker starts one
         pool.submit(_warm_worker, modules)
     _shared_pool = pool
@@ -283,6 +310,37 @@ def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     finally:
         _shared_pool = None
         pool.shutdown(wait=True)
+        if forked_from is not None:
+            _stop_fork_server()
+
+
+def _pool_context(modules: tuple[str, ...]) -> tuple[Any, tuple[dict[str, str], str] | None]:
+    """(the multiprocessing context for a replay pool, what its workers must be told).
+
+    A fork server where the platform has one (Linux, macOS): one fresh process imports the
+    episode code and the SDK once (`modules`), and each worker is a fork of it, so the import
+    (~1.4 s of CPU a worker, most of it the SDK) is paid once, not per worker. The server is
+    started by spawning, so it is safe however many threads this process runs (forking this
+    process itself would not be). Elsewhere every worker is spawned and imports on its own.
+    Recording keeps spawned workers (`_run_jobs`): its call budget lives in shared memory."""
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn"), None
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(list(modules))  # ignored once this process's server runs
+    return ctx, (dict(os.environ), os.getcwd())
+
+
+def _stop_fork_server() -> None:
+    """Stop this process's fork server and reap it, once the pool's workers are gone: no
+    process outlives the pool, and the server's CPU time (its import, and its workers', whom it
+    reaps) is counted among this process's children, as a spawned worker's is. The server
+    would exit with this process anyway; without the method (private in CPython, kept for its
+    tests since 3.8) it does."""
+    from multiprocessing import forkserver
+
+    stop = getattr(getattr(forkserver, "_forkserver", None), "_stop", None)
+    if stop is not None:
+        stop()
 
 
 def two_at_a_time(work: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[Any]:

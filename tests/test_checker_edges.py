@@ -9,6 +9,8 @@ from decimal import Decimal
 from fractions import Fraction
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_checker_reference import build, check_all
 
 from benchmark.checker import check_path, exact
@@ -334,3 +336,63 @@ def test_the_verdicts_fast_constructors_build_what_the_dataclasses_build():
     assert not hasattr(v.Verdict, "__post_init__")
     assert verdict == reference and repr(verdict) == repr(reference)
     assert hash(verdict) == hash(reference)
+
+
+# --- loads_path_numbers: batch lines read straight to Fractions ------------------------------
+@pytest.mark.parametrize("text", [
+    "4.5", "-0.25", "0", "-0", "7", "1000000", "-1000000", "1E+2", "2.50", "1e-20",
+    "0.12345678901234567890",  # 20 significant digits: the limit
+])
+def test_a_number_within_the_path_limits_reads_as_its_fraction(text):
+    value = numbers.loads_path_numbers(f"[{text}]")[0]
+    assert type(value) is Fraction and value == to_fraction(loads_exact(text), bounded=True)
+
+
+@pytest.mark.parametrize("text", [
+    "1000000.5", "1e7", "-2000000", "0.123456789012345678901",  # beyond |x| <= 1e6 or 20 digits
+])
+def test_a_number_beyond_the_path_limits_reads_as_loads_exact_reads_it(text):
+    value = numbers.loads_path_numbers(f"[{text}]")[0]
+    assert type(value) is type(loads_exact(text)) and value == loads_exact(text)
+    with pytest.raises(PathError) as a:
+        parse_path([[value, 0]])
+    with pytest.raises(PathError) as b:
+        parse_path([[loads_exact(text), 0]])
+    assert str(a.value) == str(b.value)
+
+
+def test_loads_path_numbers_refuses_what_loads_exact_refuses_with_its_message():
+    for text in ("[NaN]", "[1" + "0" * MAX_INTEGER_DIGITS + "]",
+                 "[0." + "1" * MAX_LITERAL_CHARS + "]", "[" * 100_000 + "]" * 100_000):
+        with pytest.raises(NumberError) as a:
+            numbers.loads_path_numbers(text)
+        with pytest.raises(NumberError) as b:
+            loads_exact(text)
+        assert str(a.value) == str(b.value)
+
+
+def test_a_remembered_literal_gives_the_same_value_each_time():
+    first = numbers.loads_path_numbers('{"path": [[1.125, 3], [1.125, 3]]}')["path"]
+    assert first[0][0] is first[1][0] and first[0][0] == F(9, 8)
+    assert numbers.loads_path_numbers("[1.125]")[0] == F(9, 8)
+
+
+_LITERAL = st.builds(
+    lambda sign, whole, frac, exp: f"{sign}{whole}{'.' + frac if frac else ''}{exp}",
+    st.sampled_from(["", "-"]), st.sampled_from(["0", "1", "7", "999999", "1000000", "1000001",
+                                                 "12345678901234567890"]),
+    st.text("0123456789", max_size=22), st.sampled_from(["", "e2", "E-3", "e+6", "e-25"]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_LITERAL, _LITERAL), min_size=1, max_size=4))
+def test_a_batch_path_reads_as_parse_path_of_loads_exact_reads_it(pairs):
+    text = "[" + ", ".join(f"[{x}, {y}]" for x, y in pairs) + "]"
+
+    def outcome(load):  # type: ignore[no-untyped-def]
+        try:
+            return parse_path(load(text))
+        except (PathError, NumberError) as exc:
+            return (type(exc).__name__, str(exc))
+
+    assert outcome(numbers.loads_path_numbers) == outcome(loads_exact)

@@ -273,3 +273,51 @@ def test_decimal_text_refuses_what_does_not_terminate_every_time():
         with pytest.raises(NumberError):
             decimal_text(Fraction(1, 3))
     assert decimal_text(Fraction(-1, 8)) == "-0.125" and decimal_text(Fraction(0)) == "0"
+
+
+def _fraction_validation(vertices):
+    """from_vertices' checks written on Fractions with the module's reference predicates, in
+    their order: the outcome the integer version must reproduce (a message or the vertices)."""
+    pts = [(F(x), F(y)) for x, y in vertices]
+    if len(pts) < 3:
+        return f"has {len(pts)} vertices"
+    for i, p in enumerate(pts):
+        if p in pts[:i]:
+            return f"vertex {i + 1} repeats vertex {pts.index(p) + 1}"
+    area2 = signed_area2(pts)
+    if area2 == 0:
+        return "has zero area"
+    if area2 < 0:
+        pts.reverse()
+    n = len(pts)
+    if any(cross(pts[i], pts[(i + 1) % n], q) < 0 for i in range(n) for q in pts):
+        return "is not convex"
+    return tuple(pts)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(decimals(0, 3, 1), decimals(0, 3, 1)), min_size=2, max_size=6))
+def test_validation_on_integers_decides_as_the_fraction_predicates_do(vertices):
+    # A coarse grid makes repeats, collinear points, zero areas and reflex corners common.
+    from benchmark.geometry.polygon import Polygon
+
+    expected = _fraction_validation(vertices)
+    try:
+        got = Polygon.from_vertices(vertices).vertices
+    except PolygonError as exc:
+        got = str(exc)
+    if isinstance(expected, str):
+        assert isinstance(got, str) and got.startswith(expected), (got, expected)
+    else:
+        assert got == expected
+
+
+@settings(max_examples=300, deadline=None)
+@given(convex_polygons(0, 4, 2, 1), convex_polygons(0, 4, 2, 1), st.integers(1, 7))
+def test_polygons_intersect_on_integers_decides_as_the_fraction_predicate(p_vs, q_vs, denom):
+    # Mixed denominators (tenths against sevenths) exercise the common scale.
+    p = polygon(p_vs)
+    q = polygon([(x * F(10, denom * 10), y) for x, y in q_vs] if denom > 1 else q_vs)
+    separated = any(all(cross(a, b, v) < 0 for v in second.vertices)
+                    for first, second in ((p, q), (q, p)) for a, b in first.edges)
+    assert polygons_intersect(p, q) == (not separated)

@@ -104,6 +104,102 @@ def test_one_worker_pool_serves_every_run_of_a_command_and_none_outlives_it(reco
     assert len(pools) == 2 and pools[0] is pools[1]
     assert recording._shared_pool is None
     assert not (workers & {p.pid for p in multiprocessing.active_children()})
+    # Where workers are forks of a fork server, the server was stopped and reaped with them.
+    from multiprocessing import forkserver
+
+    assert getattr(forkserver._forkserver, "_forkserver_pid", None) is None
+
+
+def test_pool_workers_get_the_environment_and_directory_of_the_command(tmp_path, monkeypatch):
+    """A fork server's workers inherit the server's environment and working directory, which
+    may be older than the command's (here a server started before both changed): the pool
+    hands the current ones to each worker, as spawning would have."""
+    import os
+
+    import benchmark.recording as recording
+
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        first = tmp_path / "first"
+        first.mkdir()
+        monkeypatch.chdir(first)
+        monkeypatch.setenv("HINTBENCH_TEST_PROBE", "when the server started")
+        early = multiprocessing.get_context("forkserver").Process(target=os.getpid)
+        early.start()
+        early.join()
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("HINTBENCH_TEST_PROBE", "now")
+    with worker_pool(2):
+        pool = recording._shared_pool
+        assert pool is not None
+        seen = {(pool.submit(os.getcwd).result(), pool.submit(os.getenv, "HINTBENCH_TEST_PROBE")
+                 .result()) for _ in range(4)}
+    assert seen == {(str(tmp_path), "now")}
+
+
+def _descendants(pid: int) -> set[int]:
+    """Live processes below `pid` (children, their children, ...), read from /proc."""
+    parents: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            state, ppid = (entry / "stat").read_text().rsplit(")", 1)[1].split()[:2]
+        except (OSError, ValueError):
+            continue
+        if state != "Z":
+            parents[int(entry.name)] = int(ppid)
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_a_killed_verify_leaves_no_worker_and_no_fork_server(recorded, tmp_path):
+    import os
+    import shutil
+    import signal
+    import time
+
+    runs = []
+    for i in range(6):  # enough work that the pool is still busy when the kill comes
+        for name in ("long", "short"):
+            shutil.copytree(recorded / name, tmp_path / f"{name}{i}" / name)
+            runs.append(str(tmp_path / f"{name}{i}" / name))
+    env = {**os.environ, "HINTBENCH_CACHE_DIR": str(tmp_path / "cache")}
+    proc = subprocess.Popen([sys.executable, "-m", "benchmark", "verify", *runs, "--jobs", "2"],
+                            cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    below: set[int] = set()
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < deadline and len(below) < 3:
+        below |= _descendants(proc.pid)  # the fork server and two workers (or two workers)
+        time.sleep(0.02)
+    assert proc.poll() is None and len(below) >= 2, "verify ended before its pool was seen"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 5
+    while below & _all_live() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    survivors = below & _all_live()
+    for pid in survivors:  # never leave them running after the test
+        os.kill(pid, signal.SIGKILL)
+    assert not survivors, f"{sorted(survivors)} outlived the killed verify"
+
+
+def _all_live() -> set[int]:
+    out = set()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, ValueError):
+            continue
+        if state != "Z":
+            out.add(int(entry.name))
+    return out
 
 
 def _cli(*args: str, env: dict[str, str]) -> subprocess.CompletedProcess[str]:

@@ -18,7 +18,9 @@ if ! command -v chromium > /dev/null 2>&1 && command -v apt-get > /dev/null 2>&1
     > /dev/null) || echo "note: could not install chromium; the browser test will skip" >&2
 fi
 export HYPOTHESIS_PROFILE="${HYPOTHESIS_PROFILE:-ci}"
-python -m pytest --disable-socket --allow-hosts=127.0.0.1 -q "$@"
+# No network but loopback; Unix-domain sockets are local IPC (a replay pool's fork server
+# hands out its workers over one), never the network.
+python -m pytest --disable-socket --allow-hosts=127.0.0.1 --allow-unix-socket -q "$@"
 # With no arguments (as .ci/run calls it), also run the README's main command as a new user
 # would: a fresh copy of the tree, no virtual environment, a clean PATH. It installs the base
 # package only, verifies and replays every published run offline and builds the site, so a
