@@ -299,6 +299,7 @@ def submission_guide() -> Markup | None:
 def _episode_pages(w: _Writer, run: SiteRun, problems: dict[str, Problem | None],
                    images: _Images) -> int:
     safe = [e for e in run.episodes if pages.is_page_safe(e)]
+    row = pages.run_row(run)  # the same on every page of the run: built once, not per page
     written = 0
     for i, e in enumerate(safe):
         pid, trial = e["problem"], e["trial"]
@@ -316,7 +317,7 @@ def _episode_pages(w: _Writer, run: SiteRun, problems: dict[str, Problem | None]
         prev_e = safe[i - 1] if i > 0 else None
         next_e = safe[i + 1] if i + 1 < len(safe) else None
         context = episode_context(problem, transcript, image_src)
-        w.page(rel, "episode.html.j2", run=pages.run_row(run), summary=e, problem=problem,
+        w.page(rel, "episode.html.j2", run=row, summary=e, problem=problem,
                defs=base_defs(problem) if problem else None,
                previous=_neighbour(run, prev_e), next=_neighbour(run, next_e),
                cassette=(f"{run.source.shown_path}/{pid}/trial-{trial}.json.gz"
