@@ -14,7 +14,8 @@ Measured:
   plus vcrpy playback): per run its time and exchanges, from which a least-squares line gives
   the fixed cost of a run and the cost of an exchange (the slope: seconds per 1,000
   exchanges); the SDK + playback share per exchange, for the real model's runs (SmolLM2) apart
-  from the baselines, whose ten identical trials flatter any cache;
+  from the baselines, whose ten identical trials flatter any cache; and, timed directly, each
+  run's work outside its episodes (the intercept mixes in what runs differ by per exchange);
 * the transcribed runs' re-check (they are re-checked, not replayed), apart;
 * repository size and bytes per exchange.
 
@@ -28,6 +29,7 @@ from __future__ import annotations
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -80,7 +82,7 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
     import benchmark.providers.openai_provider as oa
     from benchmark.recording import replay_run
 
-    spent = {"model": 0.0}
+    spent = {"model": 0.0, "episodes": 0.0}
     complete = oa.OpenAIModel.complete
 
     def timed_complete(self, request):  # type: ignore[no-untyped-def]
@@ -91,14 +93,31 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
             spent["model"] += time.perf_counter() - t0
 
     oa.OpenAIModel.complete = timed_complete  # type: ignore[method-assign]
+    # The episodes' share of a run, timed directly: what is left is the run's own fixed work
+    # (reading and checking run.json, the claims, aggregation), free of the intercept's
+    # confounding (runs differ in episodes per exchange and in hint cost per exchange).
+    import benchmark.recording as recording
+
+    run_jobs = recording._run_jobs
+
+    def timed_jobs(*args, **kwargs):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+        try:
+            return run_jobs(*args, **kwargs)
+        finally:
+            spent["episodes"] += time.perf_counter() - t0
+
+    recording._run_jobs = timed_jobs
     replay_run(folders[0], out=None)  # warm: imports, SDK client, caches of the first run
     runs = []
     for folder in folders:
-        spent["model"] = 0.0
+        spent["model"] = spent["episodes"] = 0.0
         t0 = time.perf_counter()
         replay_run(folder, out=None)
-        runs.append({"run": folder.name, "s": time.perf_counter() - t0,
-                     "model_s": spent["model"], "exchanges": exchanges_of(folder)})
+        total = time.perf_counter() - t0
+        runs.append({"run": folder.name, "s": total, "model_s": spent["model"],
+                     "outside_episodes_s": total - spent["episodes"],
+                     "exchanges": exchanges_of(folder)})
     rechecks = []
     try:
         from benchmark.site.collect import recheck_transcribed
@@ -172,7 +191,8 @@ def main(argv: list[str]) -> int:
         "bytes": sum(sizes.values()),
         "verify_jobs1": {"wall_s": wall1, "cpu_s": cpu1, "others_load": load1},
         f"verify_jobs{args.jobs}": {"wall_s": walln, "cpu_s": cpun, "others_load": loadn},
-        "per_run": runs, "fixed_s_per_run": fixed, "s_per_1000_exchanges": 1000 * per_exchange,
+        "per_run": runs, "fixed_s_per_run": fixed,
+        "outside_episodes_s_median": statistics.median(r["outside_episodes_s"] for r in runs), "s_per_1000_exchanges": 1000 * per_exchange,
         "sdk_playback_ms_per_exchange": {"real_model": per_ex(real, "model_s"),
                                          "baselines": per_ex(base, "model_s")},
         "total_ms_per_exchange": {"real_model": per_ex(real, "s"), "baselines": per_ex(base, "s")},
@@ -207,6 +227,9 @@ def main(argv: list[str]) -> int:
           f"(others' load {loadn:.2f})")
     print(f"replay cost: {fixed:.3f} s per run + {1000 * per_exchange:.2f} s per 1,000 exchanges "
           f"(one worker, in process)")
+    outside = sorted(r["outside_episodes_s"] for r in runs)
+    print(f"  a run's own work outside its episodes, timed directly: median "
+          f"{statistics.median(outside):.3f} s, largest {outside[-1]:.3f} s")
     for label, key in (("SmolLM2 (real model)", "real_model"), ("baselines", "baselines")):
         print(f"  {label:22} SDK + playback "
               f"{figures['sdk_playback_ms_per_exchange'][key]:.2f} ms/exchange, everything "
