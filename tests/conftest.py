@@ -97,13 +97,15 @@ def _cold_caches_under_mutation():  # type: ignore[no-untyped-def]
 
     mutmut forks each mutant from a process whose caches the unmutated code already filled, so
     without this a mutant in cached code (the compiled problems, the free-space hint, the
-    contact points) would never run and would "survive" every test.
+    contact points, the batch reader's numbers) would never run and would "survive" every test.
     """
     if os.environ.get("MUTANT_UNDER_TEST"):
         from benchmark.checker import exact
+        from benchmark.geometry import numbers
         from benchmark.hints import collision, free_space
 
         exact._CACHE.clear()
+        numbers._PATH_NUMBERS.clear()
         free_space._CACHE.clear()
         collision._contact_point.cache_clear()
     yield

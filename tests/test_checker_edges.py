@@ -396,3 +396,28 @@ def test_a_batch_path_reads_as_parse_path_of_loads_exact_reads_it(pairs):
             return (type(exc).__name__, str(exc))
 
     assert outcome(numbers.loads_path_numbers) == outcome(loads_exact)
+
+
+def test_a_fraction_subclass_takes_the_general_branch_and_its_bounds():
+    """to_fraction passes an exact Fraction straight through; a subclass of Fraction is read by
+    the general branch, which must give it back as it is and still apply the |x| <= 1e6 bound.
+    Catches that branch losing its value or its digit bookkeeping."""
+
+    class Sub(Fraction):
+        pass
+
+    half = Sub(1, 2)
+    assert to_fraction(half, bounded=True) is half
+    with pytest.raises(NumberError, match="beyond the limit"):
+        to_fraction(Sub(10**6 + 1), bounded=True)
+    assert to_fraction(Sub(10**7)) == 10**7  # unbounded: no limit applies
+
+
+def test_a_triangle_too_thin_for_floats_is_validated_exactly():
+    """30-decimal x against integer y: the common scale is 10**30, beyond a float's exact
+    integers, so any float in the scaling would see this triangle's area as zero. Catches
+    true division creeping into the integer scaling."""
+    thin = Polygon.from_vertices([(0, 0), (10**6, 10**6), (F(10**36 + 1, 10**30), 10**6)])
+    assert thin.area() == F(1, 2 * 10**24)  # |cross| / 2 = 1e6 * 1e-30 / 2
+    # Clockwise as given, so reversed.
+    assert thin.vertices == ((F(10**36 + 1, 10**30), 10**6), (10**6, 10**6), (0, 0))

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Mutation testing of the checker's verdict logic and of the collision, free-space and decimals
 # hint modules, with mutmut (configured under [tool.mutmut] in pyproject.toml). Not run in CI:
-# it takes about an hour on 2 cores. See docs/checker.md.
+# it takes about half an hour on 2 cores. See docs/checker.md.
 #   bash tools/mutation.sh            # resume the last run (mutmut remembers results)
 #   bash tools/mutation.sh --fresh    # start from scratch
 # Ends with tools/mutation_report.py: per module, killed and surviving mutants, each survivor
