@@ -42,9 +42,10 @@ def _secret_values() -> list[str]:
     global _sorted_values
     # Every reply and every stored body is redacted: the sorted list is kept while the four
     # variables and the registered keys are unchanged (a test may set a variable at any time).
-    current = (*(os.environ.get(v) or "" for v in SECRET_ENV_VARS), len(_registered))
+    env = tuple(os.environ.get(v) or "" for v in SECRET_ENV_VARS)
+    current = (*env, len(_registered))
     if current != _sorted_values[0]:
-        values = set(current[:-1]) | _registered
+        values = set(env) | _registered
         # Longest first, so a key that contains another is replaced whole.
         _sorted_values = (current, sorted(
             (v for v in values if len(v) >= _MIN_SECRET_CHARS and v != DUMMY_KEY),

@@ -47,7 +47,7 @@ def package_versions() -> dict[str, str | None]:
 def _installed_versions() -> tuple[tuple[str, str | None], ...]:
     # Read once a process: each lookup scans the installed distributions' metadata, and a
     # site build asks once per run (what is installed does not change under a command).
-    out = []
+    out: list[tuple[str, str | None]] = []
     for name in TRACKED_PACKAGES:
         try:
             out.append((name, metadata.version(name)))

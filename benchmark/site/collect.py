@@ -209,6 +209,7 @@ def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
             sources.append(RunSource("transcribed", path, doc,
                                      "failed" if failure else "transcribed", path, None, failure))
         elif _is_recorded(path, doc):
+            run_dir: Path | None
             if path in entries:
                 status, failure = "verified", None
                 run_dir, hashed = entries[path]
