@@ -313,8 +313,8 @@ def _clip_midpoint(ax: int, ay: int, dx: int, dy: int, c0s: Sequence[int],
 
 
 # Below this many waypoint x edge evaluations, plain Python integers beat numpy's per-call
-# overhead (measured by tools/bench_checker.py: 5 x 3 runs ~3x faster in Python, 30 x 20 ~2x
-# faster in numpy).
+# overhead (measured by tools/bench_checker.py: 5 x 3 runs ~3x faster in Python; 30 x 20 was
+# ~2x faster in numpy, and still 1.2x after the Python route's early exits of 2026-12-15).
 SMALL_PATH_WORK = 400
 
 
