@@ -221,15 +221,11 @@ def read_gz_json(path: Path, limit: int = MAX_CASSETTE_BYTES) -> Any:
 
 
 class _Decoded:
-    """A vcrpy serializer for a cassette document that is already decoded."""
+    """What vcrpy's `deserialize` reads a cassette document with: one already decoded."""
 
     @staticmethod
     def deserialize(document: Any) -> Any:
         return document
-
-    @staticmethod
-    def serialize(cassette_dict: Any) -> str:
-        return json.dumps(cassette_dict)
 
 
 class HintbenchPersister:

@@ -96,12 +96,9 @@ def _exit_with_parent(parent_pid: int, direct: bool = True) -> None:
     A worker of a fork server (`direct` False) is the server's child. The server exits when the
     command does (multiprocessing closes its pipe), which re-parents the worker in turn; the
     command's own pid is watched as well, for a command gone before the worker started."""
-    server = os.getppid()
+    expected = parent_pid if direct else os.getppid()  # the server, for a forked worker
     while True:
-        if direct:
-            if os.getppid() != parent_pid:
-                os._exit(70)
-        elif os.getppid() != server or not _pid_exists(parent_pid):
+        if os.getppid() != expected or not (direct or _pid_exists(parent_pid)):
             os._exit(70)
         time.sleep(0.2)
 

@@ -102,26 +102,6 @@ def find_run_paths(paths: Sequence[Path] | None) -> list[Path]:
     return list(unique.values())
 
 
-def earn_status(path: Path, doc: dict[str, Any], *, jobs: int = 1,
-                log: Log = lambda _m: None) -> tuple[str, Path | None, str | None]:
-    """(status, the verified replay's run directory, the failure) of a recorded run, from the
-    verification cache or, on a miss, from running `hintbench verify` on it now."""
-    from benchmark import verify_cache
-    from benchmark.verify import verify_run
-
-    entry = verify_cache.lookup(path, doc)
-    if entry is None:
-        log(f"verifying {path} (not verified by this hintbench yet)")
-        try:
-            verify_run(path, jobs=jobs)
-        except HintbenchError as exc:
-            return "failed", None, str(exc)
-        entry = verify_cache.lookup(path, doc)
-        if entry is None:  # the cache could not be written: verified, but now only
-            return "failed", None, "verified, but the verification cache could not be read"
-    return "verified", entry.replay_dir, None
-
-
 def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
     """Re-check a transcribed run (`benchmark.paper.transcripts.recheck`) from its stored
     paths against the shipped problems: None when it holds, else the first difference."""
@@ -209,13 +189,13 @@ def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
             sources.append(RunSource("transcribed", path, doc,
                                      "failed" if failure else "transcribed", path, None, failure))
         elif _is_recorded(path, doc):
+            # `_verify_missing` decided every complete recorded run: passed or failed.
             run_dir: Path | None
             if path in entries:
                 status, failure = "verified", None
                 run_dir, hashed = entries[path]
             else:
-                status, run_dir, failure = ("failed", None, failures[path]) \
-                    if path in failures else earn_status(path, doc, jobs=jobs, log=log)
+                status, run_dir, failure = "failed", None, failures[path]
                 hashed = run_hash(path)
             if failure:
                 log(f"warning: {path} failed verification, so it is shown as failed and never "
