@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import urllib.request
 from fractions import Fraction
@@ -341,6 +342,52 @@ def test_two_builds_are_byte_identical(sources, site, tmp_path):
     theirs = {p.relative_to(other): p.read_bytes() for p in other.rglob("*") if p.is_file()}
     assert mine.keys() == theirs.keys()
     assert [k for k in mine if mine[k] != theirs[k]] == []
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in folder.rglob("*") if p.is_file()}
+
+
+def test_a_rebuild_in_place_gives_the_fresh_build_and_writes_nothing_outside(
+        sources, site, tmp_path):
+    """The writer rewrites a previous build in place. Whatever that build's folder holds
+    (stale pages and folders, a symlink out of it, a hard link to another file, a read-only
+    page, a file where a folder goes and a folder where a page goes), the result is the fresh
+    build, and nothing outside the folder is written."""
+    out = tmp_path / "again"
+    build_site(sources, out)
+    outside = tmp_path / "outside.html"
+    outside.write_text("not the site's")
+    linked = tmp_path / "linked.txt"
+    linked.write_text("a file of someone else's")
+    (out / "runs" / "gone" / "deep").mkdir(parents=True)
+    (out / "runs" / "gone" / "deep" / "old.html").write_text("stale")
+    (out / "stale.txt").write_text("stale")
+    index = out / "problems" / "index.html"
+    index.unlink()
+    index.symlink_to(outside)  # writing it in place would write outside the folder
+    css = out / "static" / "site.css"
+    css.unlink()
+    os.link(linked, css)  # a hard link: writing in place would change the other name's file
+    paper = out / "paper.html"
+    paper.write_text("changed")
+    paper.chmod(0o444)
+    compare = out / "compare" / "index.html"
+    compare.unlink()
+    compare.mkdir()  # a folder where a page goes
+    (compare / "x.html").write_text("stale")
+    first_run = next(p for p in sorted((out / "runs").iterdir()) if p.name != "gone")
+    [problem_dir, *_] = sorted(p for p in first_run.iterdir() if p.is_dir())
+    shutil.rmtree(problem_dir)
+    problem_dir.write_text("a file where a folder goes")
+    build_site(sources, out)
+    mine, theirs = _tree(site), _tree(out)
+    assert mine.keys() == theirs.keys()
+    assert [k for k in mine if mine[k] != theirs[k]] == []
+    assert not (out / "runs" / "gone").exists()  # emptied stale folders are removed too
+    assert outside.read_text() == "not the site's" and not index.is_symlink()
+    assert linked.read_text() == "a file of someone else's"
 
 
 def test_a_rebuild_clears_only_a_previous_site(sources, tmp_path):

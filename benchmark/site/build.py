@@ -13,8 +13,8 @@ The output folder (default `_site/`, never committed) holds:
 Links are relative, so the folder works from file:// and from any static host. The templates
 autoescape everything (`autoescape=True` for every template, whatever its name). The same
 runs give a byte-identical folder: nothing reads the clock, keys are sorted, numbers go through
-`formatting`, and a rebuild first clears the previous build (only a folder that holds a previous
-build, or an empty one, is ever cleared).
+`formatting`, and a rebuild replaces the previous build in place, removing what it did not write
+(only a folder that holds a previous build, or an empty one, is ever replaced).
 """
 
 from __future__ import annotations
@@ -22,7 +22,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import shutil
+import stat
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -68,6 +70,8 @@ def _visible(value: Any) -> Any:
     """Every printed string with its control characters shown escaped (a NUL or an ESC in a
     model's reply is shown as \\x00, \\x1b), newlines and tabs kept; Markup (the maps, built
     from numbers) and non-strings pass unchanged. Autoescaping then applies as usual."""
+    if type(value) is str:  # the common case first: one type test, one C pass
+        return value if value.isprintable() else safe_text(value, multiline=True)
     if isinstance(value, str) and not isinstance(value, Markup):
         return safe_text(value, multiline=True)
     return value
@@ -78,29 +82,108 @@ def make_environment() -> Environment:
     control characters escaped in every printed string."""
     return Environment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
                        undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-                       keep_trailing_newline=True, finalize=_visible)
+                       keep_trailing_newline=True, finalize=_visible, auto_reload=False)
 
 
 class _Writer:
+    """Writes the build into `out` in place: a page whose bytes are already there is left
+    alone, and `finish` removes whatever the previous build had that this one did not write.
+
+    Why not clear the folder first: creating ~2,000 files costs several times as much as
+    comparing them with what a previous build left (measured on ext4: 0.35-0.56 s against
+    0.03 s), and most pages of a rebuild are unchanged. The result is the same folder.
+    """
+
     def __init__(self, out: Path, env: Environment):
         self.out, self.env, self.pages = out, env, 0
+        self._old, self._dirs = _existing(out)
+        self._written: set[str] = set()
+        self._templates: dict[str, Any] = {}
 
     def page(self, rel: str, template: str, **context: Any) -> None:
         depth = rel.count("/")
-        text = self.env.get_template(template).render(root="../" * depth, page=rel, **context)
-        self.text(rel, text)
+        compiled = self._templates.get(template)
+        if compiled is None:
+            compiled = self._templates[template] = self.env.get_template(template)
+        self.text(rel, compiled.render(root="../" * depth, page=rel, **context))
         self.pages += 1
 
     def text(self, rel: str, text: str) -> None:
-        path = self.out / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
+        self.binary(rel, text.encode("utf-8"))
 
     def binary(self, rel: str, data: bytes) -> None:
+        self._written.add(rel)
         path = self.out / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
+        old = self._old.get(rel)
+        if old is not None:
+            if old == len(data) and path.read_bytes() == data:
+                return
+            path.unlink()  # a new file, not a rewrite: the old one may be read-only
+        else:
+            self._make_way(rel)
         path.write_bytes(data)
+
+    def _make_way(self, rel: str) -> None:
+        """Make `rel`'s folders, removing a previous build's file that stands where one of
+        them goes, or a previous build's folder where `rel` goes."""
+        if rel in self._dirs:
+            shutil.rmtree(self.out / rel)
+            self._forget(rel)
+        folder = rel.rpartition("/")[0]
+        if not folder or folder in self._dirs:
+            return
+        parts = folder.split("/")
+        for i in range(1, len(parts) + 1):
+            prefix = "/".join(parts[:i])
+            if prefix in self._old:
+                (self.out / prefix).unlink()
+                del self._old[prefix]
+            if prefix not in self._dirs:
+                (self.out / prefix).mkdir(exist_ok=True)
+                self._dirs.add(prefix)
+
+    def _forget(self, folder: str) -> None:
+        inside = folder + "/"
+        self._dirs = {d for d in self._dirs if d != folder and not d.startswith(inside)}
+        self._old = {f: n for f, n in self._old.items() if not f.startswith(inside)}
+
+    def finish(self) -> None:
+        """Remove the previous build's files that this build did not write, then its folders
+        that are left empty."""
+        for rel in self._old.keys() - self._written:
+            (self.out / rel).unlink()
+        kept = {f.rpartition("/")[0] for f in self._written}
+        needed = set()
+        for folder in kept:
+            while folder and folder not in needed:
+                needed.add(folder)
+                folder = folder.rpartition("/")[0]
+        for folder in sorted(self._dirs - needed, key=len, reverse=True):
+            (self.out / folder).rmdir()
+
+
+def _existing(out: Path) -> tuple[dict[str, int], set[str]]:
+    """A previous build's regular files (relative path -> size) and folders. Anything else in
+    it (a symlink, a file with other hard links, a socket) is removed now, so that writing in
+    place can never reach outside `out` or into another file."""
+    files: dict[str, int] = {}
+    dirs: set[str] = set()
+    stack = [""]
+    while stack:
+        folder = stack.pop()
+        with os.scandir(out / folder if folder else out) as entries:
+            for entry in entries:
+                rel = f"{folder}/{entry.name}" if folder else entry.name
+                if entry.is_dir(follow_symlinks=False):
+                    dirs.add(rel)
+                    stack.append(rel)
+                    continue
+                info = entry.stat(follow_symlinks=False)
+                if stat.S_ISREG(info.st_mode) and info.st_nlink == 1:
+                    files[rel] = info.st_size
+                else:
+                    os.unlink(entry.path)
+    return files, dirs
 
 
 def _prepare(out: Path) -> None:
@@ -116,7 +199,6 @@ def _prepare(out: Path) -> None:
             if not ours:
                 raise BadInputError(f"--out {out} is not empty and holds no previous site "
                                     "build; refusing to clear it")
-            shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
 
 
@@ -403,6 +485,7 @@ def build_site(sources: Sequence[RunSource], out: Path, *, log: Log = lambda _m:
                 n_pairs += 1
     w.page("compare/index.html", "compare_index.html.j2",
            **comparisons.compare_index_context(sections))
+    w.finish()
     log(f"wrote {w.pages} pages for {len(runs)} runs into {out}")
     return BuildReport(out=out, runs=len(runs), episodes=episodes, problems=len(known),
                        comparisons=n_pairs)
