@@ -202,6 +202,35 @@ def test_a_symlink_is_refused(run, tmp_path):
     refused(run, "symbolic link")
 
 
+def test_run_files_lists_regular_files_in_pathlib_order(tmp_path):
+    """files.json's order and membership: regular files only (no symlink to a file or a
+    folder, no FIFO, no folder), the two bookkeeping files left out only at the top, sorted
+    as pathlib sorts paths (by components: "a/b" before "a-b"), hidden files included."""
+    import os
+
+    from benchmark.sealing import run_files
+
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "outside" / "x.json").write_text("{}")
+    run = tmp_path / "run"
+    for rel in ("a/b", "a-b", "a/c/d", ".hidden", "files.json", "verification.json",
+                "sub/files.json", "Z", "é"):
+        (run / rel).parent.mkdir(parents=True, exist_ok=True)
+        (run / rel).write_text("x")
+    (run / "link.json").symlink_to(tmp_path / "outside" / "x.json")
+    (run / "linked-folder").symlink_to(tmp_path / "outside")
+    os.mkfifo(run / "fifo")
+    (run / "empty").mkdir()
+    expected = sorted(p.relative_to(run) for p in run.rglob("*")
+                      if p.is_file() and not p.is_symlink()
+                      and p.relative_to(run).as_posix() not in {"files.json",
+                                                                "verification.json"})
+    listed = run_files(run)
+    assert listed == expected
+    assert [p.as_posix() for p in listed] == [".hidden", "Z", "a/b", "a/c/d", "a-b",
+                                              "sub/files.json", "é"]
+
+
 def test_an_unsealed_run_is_refused(run):
     (run / "files.json").unlink()
     refused(run, "not sealed")

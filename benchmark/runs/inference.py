@@ -26,6 +26,7 @@ depend on float summation order; only the Clopper-Pearson bounds use floats.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -123,14 +124,26 @@ def _weights(values: Rates) -> tuple[list[np.ndarray], int]:
 
 
 def _bootstrap(values: Rates, seed: int, b: int) -> tuple[np.ndarray, int]:
-    """b stratified resamples of the stratified mean, as sorted integers over D, and D."""
-    weights, big = _weights(values)
+    """b stratified resamples of the stratified mean, as sorted integers over D, and D.
+
+    Remembered by value (the draws are read-only): a site build asks for the same interval
+    of a run on its run page, its board rows and its comparisons, 111 requests for 47
+    distinct intervals on the shipped runs, at 8-17 ms each."""
+    return _bootstrap_of(tuple((suite, tuple(v)) for suite, v in values.items()), seed, b)
+
+
+@functools.lru_cache(maxsize=256)
+def _bootstrap_of(values: tuple[tuple[str, tuple[Fraction, ...]], ...], seed: int, b: int
+                  ) -> tuple[np.ndarray, int]:
+    weights, big = _weights(dict(values))
     rng = np.random.Generator(np.random.PCG64(seed))
     total = np.zeros(b, dtype=weights[0].dtype)
     for w in weights:
         idx = rng.integers(0, len(w), size=(b, len(w)))
         total = total + w[idx].sum(axis=1)
-    return np.sort(total), big
+    draws = np.sort(total)
+    draws.setflags(write=False)
+    return draws, big
 
 
 def _percentiles(sorted_draws: np.ndarray, level: float = 0.95) -> tuple[int, int]:
