@@ -293,22 +293,41 @@ def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     modules = ("benchmark.loop", "benchmark.cassettes", "vcr.cassette", *(
         name for p in providers if p in HTTP_PROVIDERS
         for name in (HTTP_PROVIDERS[p][0], SDK_IMPORTS[p])))
+    with process_pool(jobs, modules) as pool:
+        for _ in range(jobs if providers else 0):  # each submit with no idle worker starts one
+            pool.submit(_warm_worker, modules)
+        _shared_pool = pool
+        try:
+            yield
+        finally:
+            _shared_pool = None
+
+
+@contextlib.contextmanager
+def process_pool(jobs: int, modules: tuple[str, ...], setup: Callable[..., None] | None = None,
+                 setup_args: tuple[Any, ...] = ()) -> Iterator[ProcessPoolExecutor]:
+    """A pool of `jobs` workers forked from a fork server that imported `modules` once (see
+    `_pool_context`), each set up by `setup(*setup_args)` after it starts. Every worker and
+    the server are gone when the block ends; after an exception queued work is dropped."""
     ctx, forked_from = _pool_context(modules)
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                               initargs=(None, None, os.getpid(), forked_from))
-    for _ in range(jobs if providers else 0):  # each submit with no idle worker starts one
-        pool.submit(_warm_worker, modules)
-    _shared_pool = pool
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_pool_worker,
+                               initargs=(os.getpid(), forked_from, setup, setup_args))
     try:
-        yield
+        yield pool
     except BaseException:
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     finally:
-        _shared_pool = None
         pool.shutdown(wait=True)
         if forked_from is not None:
             _stop_fork_server()
+
+
+def _init_pool_worker(parent_pid: int, forked_from: tuple[dict[str, str], str] | None,
+                      setup: Callable[..., None] | None, setup_args: tuple[Any, ...]) -> None:
+    _init_worker(None, None, parent_pid, forked_from)
+    if setup is not None:
+        setup(*setup_args)
 
 
 def _pool_context(modules: tuple[str, ...]) -> tuple[Any, tuple[dict[str, str], str] | None]:

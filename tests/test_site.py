@@ -349,6 +349,89 @@ def _tree(folder: Path) -> dict[str, bytes]:
             for p in folder.rglob("*") if p.is_file()}
 
 
+def _small_chunks(monkeypatch) -> None:
+    from benchmark.site import episode_pages
+
+    monkeypatch.setattr(episode_pages, "PARALLEL_MIN_EPISODES", 0)  # the test site is small
+    monkeypatch.setattr(episode_pages, "CHUNK_PAGES", 3)  # many chunks: both sides take some
+
+
+def test_pages_rendered_by_workers_are_the_same_bytes(sources, site, tmp_path, monkeypatch):
+    """`jobs=3`: this process and two workers share the episode pages; the folder is the
+    one-process build's, byte for byte, every page there (none lost between processes), and
+    no worker or fork server is left afterwards."""
+    import multiprocessing
+
+    from benchmark.site import episode_pages
+    from benchmark.site.runinfo import site_runs
+
+    _small_chunks(monkeypatch)
+    assert len(episode_pages.chunks(site_runs(sources), 3)) > 6
+    out = tmp_path / "parallel"
+    said: list[str] = []
+    build_site(sources, out, jobs=3, log=said.append)
+    [done] = [m for m in said if m.startswith("wrote ")]
+    assert "by 2 worker(s)" in done and " 0 episode pages" not in done  # workers did render
+    mine, theirs = _tree(site), _tree(out)
+    assert mine.keys() == theirs.keys()
+    assert [k for k in mine if mine[k] != theirs[k]] == []
+    assert multiprocessing.active_children() == []
+    from multiprocessing import forkserver
+
+    assert getattr(forkserver._forkserver, "_forkserver_pid", None) is None
+
+
+def test_a_chunk_a_worker_fails_is_rendered_here(sources, site, tmp_path, monkeypatch):
+    """Workers that fail (an exception, a broken pool, a pool that cannot start) lose no page:
+    their chunks are rendered in this process, and the folder is the same."""
+    import contextlib
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    from benchmark import recording
+
+    _small_chunks(monkeypatch)
+
+    class FlakyPool:
+        def __init__(self) -> None:
+            self.n = 0
+
+        def submit(self, fn, *args):
+            self.n += 1
+            if self.n == 7:
+                raise BrokenProcessPool("the pool broke")
+            future: Future = Future()
+            if self.n % 2:
+                future.set_exception(RuntimeError("a worker's chunk failed"))
+            else:
+                future.set_result(fn(*args))
+            return future
+
+    @contextlib.contextmanager
+    def flaky(jobs, modules, setup=None, setup_args=()):
+        setup(*setup_args)  # this process plays the worker: its state is set up once
+        yield FlakyPool()
+
+    monkeypatch.setattr(recording, "process_pool", flaky)
+    out = tmp_path / "flaky"
+    said: list[str] = []
+    build_site(sources, out, jobs=2, log=said.append)
+    assert any("a site worker failed (RuntimeError" in m for m in said)
+    mine, theirs = _tree(site), _tree(out)
+    assert mine.keys() == theirs.keys()
+    assert [k for k in mine if mine[k] != theirs[k]] == []
+
+    @contextlib.contextmanager
+    def no_pool(jobs, modules, setup=None, setup_args=()):
+        raise OSError("no fork server here")
+        yield
+
+    monkeypatch.setattr(recording, "process_pool", no_pool)
+    out = tmp_path / "no-pool"
+    build_site(sources, out, jobs=2)
+    assert _tree(out) == mine
+
+
 def test_a_rebuild_in_place_gives_the_fresh_build_and_writes_nothing_outside(
         sources, site, tmp_path):
     """The writer rewrites a previous build in place. Whatever that build's folder holds

@@ -81,6 +81,10 @@ def main(argv: list[str]) -> int:
             return inner(problem)
 
         svg._base_defs = counting
+    import inspect
+
+    # As `site build --jobs N` builds: checkouts whose build renders pages in workers get them.
+    build_args = {"jobs": args.jobs} if "jobs" in inspect.signature(build_site).parameters else {}
     times, loads = [], []
     report = None
     for _ in range(max(1, args.repeats)):
@@ -92,7 +96,7 @@ def main(argv: list[str]) -> int:
         with OthersLoad() as quiet:
             t0 = time.perf_counter()
             found = collect_runs(paths)
-            report = build_site(found, args.out / "warm")
+            report = build_site(found, args.out / "warm", **build_args)
             times.append(time.perf_counter() - t0)
         loads.append(quiet.value)
     assert report is not None

@@ -19,7 +19,8 @@ def site() -> None:
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Output folder, e.g. _site (cleared first when it holds a previous build).")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
-              help="Worker processes for a verification the cache does not hold.")
+              help="Worker processes: for a verification the cache does not hold, and for "
+              "rendering the episode pages.")
 @click.option("--quiet", is_flag=True, help="Only print the path of index.html.")
 @click.option("--allow-failed", is_flag=True,
               help="Exit 0 even when a recorded run fails verification (it is still shown as "
@@ -55,7 +56,7 @@ def build(runs: tuple[Path, ...], out: Path, jobs: int, quiet: bool, allow_faile
     if not sources:
         log("warning: no complete run found" + ("" if runs else " under cassettes/")
             + "; the site shows the paper's reported numbers only")
-    report = build_site(sources, out, log=log)
+    report = build_site(sources, out, jobs=jobs, log=log)
     if not quiet:
         click.echo(f"{report.runs} runs, {report.episodes} episode pages, {report.problems} "
                    f"problems, {report.comparisons} comparisons", err=True)

@@ -27,12 +27,10 @@ import shutil
 import stat
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from fractions import Fraction
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
 from benchmark.errors import BadInputError
@@ -41,10 +39,10 @@ from benchmark.problems.model import Problem
 from benchmark.site import comparisons, pages
 from benchmark.site.board import SuiteSection, build_board
 from benchmark.site.collect import RunSource
-from benchmark.site.episodes import episode_context
+from benchmark.site.episode_pages import EpisodePages, Images
+from benchmark.site.rendering import Renderer, make_environment
 from benchmark.site.runinfo import SiteRun, load_problem_for, site_runs
 from benchmark.site.svg import base_defs
-from benchmark.text import safe_text
 
 __all__ = ["BuildReport", "build_site", "make_environment", "LEADERBOARD_KIND"]
 
@@ -66,25 +64,6 @@ class BuildReport:
         return self.out / "index.html"
 
 
-def _visible(value: Any) -> Any:
-    """Every printed string with its control characters shown escaped (a NUL or an ESC in a
-    model's reply is shown as \\x00, \\x1b), newlines and tabs kept; Markup (the maps, built
-    from numbers) and non-strings pass unchanged. Autoescaping then applies as usual."""
-    if type(value) is str:  # the common case first: one type test, one C pass
-        return value if value.isprintable() else safe_text(value, multiline=True)
-    if isinstance(value, str) and not isinstance(value, Markup):
-        return safe_text(value, multiline=True)
-    return value
-
-
-def make_environment() -> Environment:
-    """The site's jinja2 environment: autoescape on for every template, undefined is an error,
-    control characters escaped in every printed string."""
-    return Environment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
-                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-                       keep_trailing_newline=True, finalize=_visible, auto_reload=False)
-
-
 class _Writer:
     """Writes the build into `out` in place: a page whose bytes are already there is left
     alone, and `finish` removes whatever the previous build had that this one did not write.
@@ -94,18 +73,13 @@ class _Writer:
     0.03 s), and most pages of a rebuild are unchanged. The result is the same folder.
     """
 
-    def __init__(self, out: Path, env: Environment):
-        self.out, self.env, self.pages = out, env, 0
+    def __init__(self, out: Path, render: Renderer):
+        self.out, self.render, self.pages = out, render, 0
         self._old, self._dirs = _existing(out)
         self._written: set[str] = set()
-        self._templates: dict[str, Any] = {}
 
     def page(self, rel: str, template: str, **context: Any) -> None:
-        depth = rel.count("/")
-        compiled = self._templates.get(template)
-        if compiled is None:
-            compiled = self._templates[template] = self.env.get_template(template)
-        self.text(rel, compiled.render(root="../" * depth, page=rel, **context))
+        self.text(rel, self.render(rel, template, **context))
         self.pages += 1
 
     def text(self, rel: str, text: str) -> None:
@@ -329,43 +303,6 @@ def _leaderboard(runs: Sequence[SiteRun], paper: PaperTables,
 # --- episodes and images --------------------------------------------------------------------
 
 
-class _Images:
-    """Image hints: copied from a recorded run, or re-rendered for a local run."""
-
-    def __init__(self, writer: _Writer, log: Log):
-        self.writer, self.log = writer, log
-        self.done: set[str] = set()
-
-    def src(self, run: SiteRun, problem: Problem | None, transcript: dict[str, Any],
-            index: int, image: dict[str, Any]) -> str | None:
-        digest = str(image.get("digest", ""))
-        if len(digest) != 64 or any(c not in "0123456789abcdef" for c in digest):
-            return None
-        if digest not in self.done:
-            data = self._bytes(run, problem, transcript, index, digest)
-            if data is None:
-                return None
-            self.writer.binary(f"images/{digest}.png", data)
-            self.done.add(digest)
-        return f"images/{digest}.png"
-
-    @staticmethod
-    def _bytes(run: SiteRun, problem: Problem | None, transcript: dict[str, Any], index: int,
-               digest: str) -> bytes | None:
-        recorded = run.image_file(digest)
-        if recorded is not None:
-            return recorded.read_bytes()
-        if problem is None:
-            return None
-        from benchmark.hints.image import render_map
-
-        turns = transcript.get("turns") or []
-        previous = turns[index - 1].get("parsed") if index > 0 else None
-        path = [(Fraction(str(x)), Fraction(str(y))) for x, y in previous] if previous else None
-        image = render_map(problem, path)
-        return image.png if image.digest == digest else None
-
-
 def submission_guide() -> Markup | None:
     """SUBMITTING.md as HTML (raw HTML in it is not passed through), when this hintbench runs
     from a checkout that has it; None otherwise (the page then points at the repository)."""
@@ -378,72 +315,54 @@ def submission_guide() -> Markup | None:
     return Markup(md.render(path.read_text(encoding="utf-8")))
 
 
-def _episode_pages(w: _Writer, run: SiteRun, problems: dict[str, Problem | None],
-                   images: _Images) -> int:
-    safe = [e for e in run.episodes if pages.is_page_safe(e)]
-    row = pages.run_row(run)  # the same on every page of the run: built once, not per page
-    written = 0
-    for i, e in enumerate(safe):
-        pid, trial = e["problem"], e["trial"]
-        transcript = run.transcript(pid, trial)
-        if transcript is None:
-            continue
-        problem = problems.get(pid)
-        rel = pages.episode_href(run.id, pid, trial)
-
-        def image_src(index: int, image: dict[str, Any], _t: dict[str, Any] = transcript,
-                      _p: Problem | None = problem) -> str | None:
-            src = images.src(run, _p, _t, index, image)
-            return "../../../" + src if src else None  # from runs/<run>/<problem>/
-
-        prev_e = safe[i - 1] if i > 0 else None
-        next_e = safe[i + 1] if i + 1 < len(safe) else None
-        context = episode_context(problem, transcript, image_src)
-        w.page(rel, "episode.html.j2", run=row, summary=e, problem=problem,
-               defs=base_defs(problem) if problem else None,
-               previous=_neighbour(run, prev_e), next=_neighbour(run, next_e),
-               cassette=(f"{run.source.shown_path}/{pid}/trial-{trial}.json.gz"
-                         if run.source.kind == "recorded" else None),
-               transcript_path=(f"{run.source.shown_path}/episodes/{pid}/trial-{trial}.json"
-                                if run.source.kind == "local" else None),
-               error=transcript.get("error"), **context)
-        run.forget_transcript(pid, trial)
-        written += 1
-    return written
-
-
-def _neighbour(run: SiteRun, e: dict[str, Any] | None) -> dict[str, Any] | None:
-    if e is None:
-        return None
-    return {"href": pages.episode_href(run.id, e["problem"], e["trial"]),
-            "problem": e["problem"], "trial": e["trial"], "outcome": e["outcome"]}
-
-
 # --- the build ------------------------------------------------------------------------------
 
 
-def build_site(sources: Sequence[RunSource], out: Path, *, log: Log = lambda _m: None
-               ) -> BuildReport:
-    """Write the whole site for `sources` into `out` (see the module docstring)."""
-    env = make_environment()
+def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
+               log: Log = lambda _m: None) -> BuildReport:
+    """Write the whole site for `sources` into `out` (see the module docstring). With `jobs`
+    > 1 the episode pages are rendered by this process and `jobs - 1` workers (the same bytes;
+    see `benchmark.site.episode_pages`)."""
     paper = load_tables()
+    _prepare(out)  # a folder that is not a previous build is refused before any work
     runs = site_runs(sources)
     sections = build_board(runs)
-    _prepare(out)
-    w = _Writer(out, env)
-    for name in STATIC_FILES:
-        w.text(f"static/{name}", resources.files("benchmark.site").joinpath("static", name)
-               .read_text("utf-8"))
+    problems = _problems(runs)
+    rows = [pages.run_row(run) for run in runs]  # the same on every page of the run
+    with EpisodePages(runs, rows, problems, jobs, log) as episode_pages:  # workers start now
+        render = Renderer()
+        w = _Writer(out, render)
+        for name in STATIC_FILES:
+            w.text(f"static/{name}", resources.files("benchmark.site").joinpath("static", name)
+                   .read_text("utf-8"))
+        board_json, board_csv = _leaderboard(runs, paper, sections)
+        w.text("leaderboard.json", board_json)
+        w.text("leaderboard.csv", board_csv)
+        w.page("index.html", "index.html.j2", **pages.index_context(sections, runs, paper))
+        w.page("submit.html", "submit.html.j2", guide=submission_guide())
+        w.page("paper.html", "paper.html.j2", **pages.paper_context(runs, paper))
+        for run in runs:
+            w.page(f"runs/{run.id}/index.html", "run.html.j2",
+                   **pages.run_context(run, paper, sections))
+        known = {pid: p for pid, p in problems.items() if p is not None}
+        _other_pages(w, runs, sections, known)
 
-    board_json, board_csv = _leaderboard(runs, paper, sections)
-    w.text("leaderboard.json", board_json)
-    w.text("leaderboard.csv", board_csv)
-    w.page("index.html", "index.html.j2", **pages.index_context(sections, runs, paper))
-    w.page("submit.html", "submit.html.j2", guide=submission_guide())
-    w.page("paper.html", "paper.html.j2", **pages.paper_context(runs, paper))
+        def write(rel: str, data: bytes) -> None:
+            w.binary(rel, data)
+            w.pages += rel.endswith(".html")
 
-    # Every handcrafted problem gets a page (the paper view links them all), then every other
-    # problem some run attempted.
+        episodes = episode_pages.write(render, Images(w.binary), write)
+    w.finish()
+    shared = (f" ({episode_pages.by_workers} episode pages rendered by {jobs - 1} worker(s))"
+              if jobs > 1 else "")
+    log(f"wrote {w.pages} pages for {len(runs)} runs into {out}{shared}")
+    return BuildReport(out=out, runs=len(runs), episodes=episodes, problems=len(known),
+                       comparisons=sum(len(t.pairs) for sec in sections for t in sec.tables))
+
+
+def _problems(runs: Sequence[SiteRun]) -> dict[str, Problem | None]:
+    """Every handcrafted problem (the paper view links them all), then every other problem
+    some run attempted, from the first run that has it (None where it cannot be loaded)."""
     from benchmark.problems.suites import get_problem
 
     problems: dict[str, Problem | None] = {pid: get_problem(pid)
@@ -453,14 +372,12 @@ def build_site(sources: Sequence[RunSource], out: Path, *, log: Log = lambda _m:
             pid = str(e.get("problem"))
             if pages.is_page_safe(e) and pid not in problems:
                 problems[pid] = load_problem_for(run, pid)
-    known = {pid: p for pid, p in problems.items() if p is not None}
-    images = _Images(w, log)
-    episodes = 0
-    for run in runs:
-        w.page(f"runs/{run.id}/index.html", "run.html.j2",
-               **pages.run_context(run, paper, sections))
-        episodes += _episode_pages(w, run, problems, images)
+    return problems
 
+
+def _other_pages(w: _Writer, runs: Sequence[SiteRun], sections: Sequence[SuiteSection],
+                 known: dict[str, Problem]) -> None:
+    """The problem pages and their index, the comparison pages and theirs."""
     listing = []
     for pid, problem in known.items():
         context = pages.problem_context(problem, runs)
@@ -476,19 +393,13 @@ def build_site(sources: Sequence[RunSource], out: Path, *, log: Log = lambda _m:
     w.page("problems/index.html", "problems.html.j2", problems=listing)
 
     by_id = {r.id: r for r in runs}
-    n_pairs = 0
     for sec in sections:
         for table in sec.tables:
             for a_id, b_id in table.pairs:
                 w.page(comparisons.pair_file(table.key, a_id, b_id), "compare.html.j2",
                        **comparisons.compare_context(table, by_id[a_id], by_id[b_id]))
-                n_pairs += 1
     w.page("compare/index.html", "compare_index.html.j2",
            **comparisons.compare_index_context(sections))
-    w.finish()
-    log(f"wrote {w.pages} pages for {len(runs)} runs into {out}")
-    return BuildReport(out=out, runs=len(runs), episodes=episodes, problems=len(known),
-                       comparisons=n_pairs)
 
 
 def _pooled(runs: Sequence[SiteRun], problem_id: str) -> dict[str, Any]:

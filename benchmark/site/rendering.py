@@ -1,0 +1,47 @@
+"""The site's jinja2 environment and page renderer (shared by the build and its workers)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from jinja2 import Environment, PackageLoader, StrictUndefined
+from markupsafe import Markup
+
+from benchmark.text import safe_text
+
+__all__ = ["Renderer", "make_environment"]
+
+
+def _visible(value: Any) -> Any:
+    """Every printed string with its control characters shown escaped (a NUL or an ESC in a
+    model's reply is shown as \\x00, \\x1b), newlines and tabs kept; Markup (the maps, built
+    from numbers) and non-strings pass unchanged. Autoescaping then applies as usual."""
+    if type(value) is str:  # the common case first: one type test, one C pass
+        return value if value.isprintable() else safe_text(value, multiline=True)
+    if isinstance(value, str) and not isinstance(value, Markup):
+        return safe_text(value, multiline=True)
+    return value
+
+
+def make_environment() -> Environment:
+    """The site's jinja2 environment: autoescape on for every template, undefined is an error,
+    control characters escaped in every printed string. Templates are not re-read while it
+    lives (`auto_reload=False`): a build is one pass over fixed templates."""
+    return Environment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
+                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+                       keep_trailing_newline=True, finalize=_visible, auto_reload=False)
+
+
+class Renderer:
+    """A page's text from its template (each template looked up once) and its context."""
+
+    def __init__(self, env: Environment | None = None):
+        self.env = env or make_environment()
+        self._templates: dict[str, Any] = {}
+
+    def __call__(self, rel: str, template: str, **context: Any) -> str:
+        """Render `template` for the page at `rel` (its links are relative to `root`)."""
+        compiled = self._templates.get(template)
+        if compiled is None:
+            compiled = self._templates[template] = self.env.get_template(template)
+        return str(compiled.render(root="../" * rel.count("/"), page=rel, **context))
