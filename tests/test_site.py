@@ -332,6 +332,32 @@ def test_templates_never_disable_escaping():
         assert "|safe" not in text.replace(" ", "") and "autoescape false" not in text
 
 
+class _Dict(dict):
+    pass
+
+
+@pytest.mark.parametrize("obj", [
+    {"proposal": 3}, {"items": "a key named items", "get": 1}, {}, {"keys": None},
+    _Dict(name="a dict subclass"), [1, 2], "text", 7, None, Fraction(1, 3),
+])
+@pytest.mark.parametrize("name", ["proposal", "items", "get", "keys", "name", "missing",
+                                  "real", "upper", "__class__"])
+def test_the_site_environments_attribute_lookup_is_jinjas(obj, name):
+    """`x.name` in a template: the site's faster lookup on a plain dict gives what jinja2's
+    own gives, value or undefined (a dict method stays the method, a key named like one is
+    still not reached by `.`), for dicts, their subclasses and other objects."""
+    from jinja2 import Environment, StrictUndefined, Undefined
+
+    ours = make_environment()
+    theirs = Environment(undefined=StrictUndefined)
+    a, b = ours.getattr(obj, name), theirs.getattr(obj, name)
+    if isinstance(b, Undefined):
+        assert isinstance(a, StrictUndefined) and a._undefined_name == b._undefined_name \
+            and a._undefined_obj is b._undefined_obj
+    else:
+        assert a == b and type(a) is type(b)
+
+
 # --- determinism and data files -------------------------------------------------------------
 
 
@@ -661,3 +687,23 @@ def test_map_coordinates_round_half_even_without_trailing_zeros(value, text):
     from benchmark.site.formatting import coord
 
     assert coord(value) == text
+
+
+def test_a_drawn_path_is_its_points_with_coordinates_formatted_once():
+    """`exact_path` gives the exact points (a tuple, equal to the Fractions of its text), and
+    the polyline and markers it formats once are what formatting each point gives."""
+    from benchmark.site.formatting import coord, coord_neg
+    from benchmark.site.svg import DrawnPath, _markers, _points, exact_path, frame
+
+    text = [["0.5", "-1/3"], ["2", "2.00005"], ["-0.00005", "7"]]
+    path = exact_path(text)
+    assert isinstance(path, DrawnPath) and exact_path(text) is path  # remembered by its text
+    assert list(path) == [(Fraction(x), Fraction(y)) for x, y in text]
+    assert path.svg_points == " ".join(f"{coord(x)},{coord_neg(y)}" for x, y in path) \
+        == "0.5,0.3333 2,-2 0,-7"
+    plain = [tuple(p) for p in path]
+    from benchmark.problems.suites import get_problem
+
+    f = frame(get_problem("easy"))
+    assert _points(path) == _points(plain) and _markers(path, f, "wp") == _markers(plain, f, "wp")
+    assert exact_path(None) is None and exact_path([]) == () and not exact_path([])

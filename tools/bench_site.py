@@ -89,7 +89,11 @@ def main(argv: list[str]) -> int:
     report = None
     for _ in range(max(1, args.repeats)):
         built.clear()
-        if hasattr(svg, "clear_caches"):  # every repeat starts cold, as `site build` does
+        from benchmark.site import build as site_build
+
+        if hasattr(site_build, "clear_caches"):  # every repeat starts cold, as `site build`
+            site_build.clear_caches()
+        elif hasattr(svg, "clear_caches"):
             svg.clear_caches()
         elif hasattr(svg, "_BASE_CACHE"):
             svg._BASE_CACHE.clear()

@@ -44,7 +44,7 @@ from benchmark.site.rendering import Renderer, make_environment
 from benchmark.site.runinfo import SiteRun, load_problem_for, site_runs
 from benchmark.site.svg import base_defs
 
-__all__ = ["BuildReport", "build_site", "make_environment", "LEADERBOARD_KIND"]
+__all__ = ["BuildReport", "build_site", "clear_caches", "make_environment", "LEADERBOARD_KIND"]
 
 LEADERBOARD_KIND = "hintbench-leaderboard"
 STATIC_FILES = ("site.css", "site.js")
@@ -158,6 +158,16 @@ def _existing(out: Path) -> tuple[dict[str, int], set[str]]:
                 else:
                     os.unlink(entry.path)
     return files, dirs
+
+
+def clear_caches() -> None:
+    """Forget every value a build remembers (maps, numbers, bootstrap draws), so that a
+    benchmark's repeated builds in one process each start cold, as a `site build` does."""
+    from benchmark.runs import inference
+    from benchmark.site import svg
+
+    svg.clear_caches()
+    inference._bootstrap_of.cache_clear()
 
 
 def _prepare(out: Path) -> None:

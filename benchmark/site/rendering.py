@@ -23,11 +23,30 @@ def _visible(value: Any) -> Any:
     return value
 
 
+_DICT_ATTRIBUTES = frozenset(dir(dict))
+
+
+class _SiteEnvironment(Environment):
+    """jinja2's environment with a faster `x.name` on a plain dict, which is what every
+    template context here is made of. jinja2 tries `getattr(x, "name")` first and the key
+    after the AttributeError; for a name that no dict has as an attribute (not `items`, `get`
+    ...) that attempt always fails, so looking up the key at once gives the same value or the
+    same undefined. An episode page does ~170 such lookups; they were 6x slower than this."""
+
+    def getattr(self, obj: Any, attribute: str) -> Any:
+        if type(obj) is dict and attribute not in _DICT_ATTRIBUTES:
+            try:
+                return obj[attribute]
+            except KeyError:
+                return self.undefined(obj=obj, name=attribute)
+        return super().getattr(obj, attribute)
+
+
 def make_environment() -> Environment:
     """The site's jinja2 environment: autoescape on for every template, undefined is an error,
     control characters escaped in every printed string. Templates are not re-read while it
     lives (`auto_reload=False`): a build is one pass over fixed templates."""
-    return Environment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
+    return _SiteEnvironment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
                        undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                        keep_trailing_newline=True, finalize=_visible, auto_reload=False)
 

@@ -33,7 +33,8 @@ from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.problems.model import Problem
 from benchmark.site.formatting import coord, coord_neg
 
-__all__ = ["Frame", "frame", "base_defs", "map_svg", "proposal_grey", "exact_number", "exact_path"]
+__all__ = ["DrawnPath", "Frame", "frame", "base_defs", "map_svg", "proposal_grey", "exact_number",
+           "exact_path"]
 
 MARGIN = Fraction(1, 25)
 BASE_ID = "map-base"
@@ -89,14 +90,38 @@ def _pt(p: Sequence[Any]) -> str:
 
 
 def _points(pts: Sequence[Sequence[Any]]) -> str:
+    if isinstance(pts, DrawnPath):
+        return pts.svg_points
     return " ".join(_pt(p) for p in pts)
 
 
-def exact_path(path: Sequence[Sequence[str]] | None) -> list[Point] | None:
-    """A transcript's path (decimal or "p/q" strings) as exact points."""
+class DrawnPath(tuple[Point, ...]):
+    """A transcript's path as exact points (a tuple of them) that formats its SVG coordinates
+    once: an episode page draws each proposal on two maps, with its waypoint markers, and a
+    run's trials repeat the same paths."""
+
+    @functools.cached_property
+    def svg_xy(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """Each point's x and (negated) y as `coord` writes them."""
+        return tuple(coord(p[0]) for p in self), tuple(coord_neg(p[1]) for p in self)
+
+    @functools.cached_property
+    def svg_points(self) -> str:
+        """The `points` attribute of a polyline through the path."""
+        xs, ys = self.svg_xy
+        return " ".join(f"{x},{y}" for x, y in zip(xs, ys, strict=True))
+
+
+def exact_path(path: Sequence[Sequence[str]] | None) -> DrawnPath | None:
+    """A transcript's path (decimal or "p/q" strings) as exact points, remembered by its text."""
     if path is None:
         return None
-    return [(exact_number(str(x)), exact_number(str(y))) for x, y in path]
+    return _exact_path(tuple((str(x), str(y)) for x, y in path))
+
+
+@functools.lru_cache(maxsize=1 << 14)
+def _exact_path(path: tuple[tuple[str, str], ...]) -> DrawnPath:
+    return DrawnPath((exact_number(x), exact_number(y)) for x, y in path)
 
 
 @functools.lru_cache(maxsize=1 << 16)
@@ -144,6 +169,7 @@ def clear_caches() -> None:
     _FRAME_CACHE.clear()
     _BASE_CACHE.clear()
     exact_number.cache_clear()
+    _exact_path.cache_clear()
     from benchmark.site import formatting
 
     formatting._coord.cache_clear()
@@ -177,6 +203,10 @@ def proposal_grey(k: int, n: int) -> str:
 
 def _markers(path: Sequence[Point], f: Frame, cls: str) -> str:
     r = f.scaled(6)
+    if isinstance(path, DrawnPath):
+        xs, ys = path.svg_xy
+        return "".join(f'<circle class="{cls}" cx="{x}" cy="{y}" r="{r}"/>'
+                       for x, y in zip(xs, ys, strict=True))
     return "".join(f'<circle class="{cls}" cx="{coord(x)}" cy="{coord_neg(y)}" r="{r}"/>'
                    for x, y in path)
 
