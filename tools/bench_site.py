@@ -8,8 +8,10 @@
 Measured, each with a fresh verification cache where a cache would change the figure:
 * `hintbench verify` of the shipped runs (--jobs N) and a cold `hintbench site build` (--jobs N,
   empty cache: it verifies every run itself); the cold build's cost over verify's;
-* the warm build, in process: collect (hash every run, find its cache entry) plus writing every
-  page, best of --repeats (default 2); how often the map background was built per problem;
+* the warm build, in process, as `site build --jobs N` does it: collect (hash every run, find
+  its cache entry) plus writing every page into an empty folder, best of --repeats (default 2);
+  how often the map background was built per problem; then, for information, one rebuild over
+  the previous build (unchanged pages are compared, not written: not what the target measures);
 * the size of index.html and the median (and largest) episode page.
 
 Targets: warm build <= 3 s; cold build <= verify + 10 s; the map background built once per
@@ -87,7 +89,7 @@ def main(argv: list[str]) -> int:
     build_args = {"jobs": args.jobs} if "jobs" in inspect.signature(build_site).parameters else {}
     times, loads = [], []
     report = None
-    for _ in range(max(1, args.repeats)):
+    for k in range(max(1, args.repeats) + 1):  # fresh folders, then a rebuild over the last
         built.clear()
         from benchmark.site import build as site_build
 
@@ -100,11 +102,13 @@ def main(argv: list[str]) -> int:
         with OthersLoad() as quiet:
             t0 = time.perf_counter()
             found = collect_runs(paths)
-            report = build_site(found, args.out / "warm", **build_args)
+            report = build_site(found, args.out / f"warm-{min(k, args.repeats - 1)}",
+                                **build_args)
             times.append(time.perf_counter() - t0)
         loads.append(quiet.value)
     assert report is not None
-    out = args.out / "warm"
+    rebuild_s, rebuild_load = times.pop(), loads.pop()
+    out = args.out / "warm-0"
     index_kb = (out / "index.html").stat().st_size / 1000
     episodes = [p.stat().st_size / 1000 for p in out.glob("runs/*/*/trial-*.html")]
     best = min(range(len(times)), key=times.__getitem__)
@@ -112,7 +116,7 @@ def main(argv: list[str]) -> int:
         "root": str(ROOT), "runs": report.runs, "episode_pages": report.episodes,
         "problems": report.problems, "pages": sum(1 for _ in out.rglob("*.html")),
         "verify_s": verify_s, "cold_build_s": cold_s, "warm_build_s": times[best],
-        "warm_build_s_all": times, "index_kb": index_kb,
+        "warm_build_s_all": times, "rebuild_s": rebuild_s, "index_kb": index_kb,
         "episode_median_kb": statistics.median(episodes) if episodes else None,
         "episode_max_kb": max(episodes) if episodes else None,
         "background_builds_per_problem": (max(built.values()) if built else None),
@@ -135,7 +139,9 @@ def main(argv: list[str]) -> int:
     print(f"measuring {ROOT}: {report.runs} runs, {report.episodes} episode pages, "
           f"{report.problems} problem pages, {figures['pages']} pages")
     print(f"verify --jobs {args.jobs}: {verify_s:.1f} s; cold site build --jobs {args.jobs}: "
-          f"{cold_s:.1f} s; warm builds: {', '.join(f'{t:.2f}' for t in times)} s")
+          f"{cold_s:.1f} s; warm builds into an empty folder: "
+          f"{', '.join(f'{t:.2f}' for t in times)} s; a rebuild over the previous build: "
+          f"{rebuild_s:.2f} s (load {rebuild_load:.2f}; not a target)")
     if built:
         print(f"map backgrounds built: {sum(built.values())} for {len(built)} problems")
     else:

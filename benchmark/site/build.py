@@ -415,4 +415,4 @@ def _other_pages(w: _Writer, runs: Sequence[SiteRun], sections: Sequence[SuiteSe
 def _pooled(runs: Sequence[SiteRun], problem_id: str) -> dict[str, Any]:
     from benchmark.runs.metrics import stats
 
-    return stats([e for r in runs for e in r.episodes if e.get("problem") == problem_id])
+    return stats([e for r in runs for e in r.episodes_of(problem_id)])

@@ -494,7 +494,7 @@ def problem_context(problem: Problem, runs: Sequence[SiteRun]) -> dict[str, Any]
     oracle = [(Fraction(str(x)), Fraction(str(y))) for x, y in diff.get("certificate") or []]
     outcomes = []
     for run in runs:
-        eps = [e for e in run.episodes if e.get("problem") == problem.id]
+        eps = run.episodes_of(problem.id)
         if not eps:
             continue
         s = stats(eps)

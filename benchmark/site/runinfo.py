@@ -89,6 +89,20 @@ class SiteRun:
     def seed(self) -> int:
         return inference.seed_from(self.content_hash)
 
+    def episodes_of(self, problem: str) -> list[dict[str, Any]]:
+        """The run's episodes of one problem, in the run's order."""
+        return self._by_problem.get(problem, [])
+
+    @cached_property
+    def _by_problem(self) -> dict[str, list[dict[str, Any]]]:
+        # Every problem page asks every run: one pass here, not one per problem.
+        out: dict[str, list[dict[str, Any]]] = {}
+        for e in self.episodes:
+            pid = e.get("problem")
+            if isinstance(pid, str):  # a problem's id is text: nothing else can match one
+                out.setdefault(pid, []).append(e)
+        return out
+
     # --- problem-level statistics (benchmark.runs.inference) ----------------------------------
     @cached_property
     def rates(self) -> dict[str, dict[str, Fraction]]:
