@@ -336,10 +336,10 @@ def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
     paper = load_tables()
     _prepare(out)  # a folder that is not a previous build is refused before any work
     runs = site_runs(sources)
-    sections = build_board(runs)
     problems = _problems(runs)
-    rows = [pages.run_row(run) for run in runs]  # the same on every page of the run
-    with EpisodePages(runs, rows, problems, jobs, log) as episode_pages:  # workers start now
+    heads = [pages.episode_run(run) for run in runs]  # the same on every page of the run
+    with EpisodePages(runs, heads, problems, jobs, log) as episode_pages:  # workers start now
+        sections = build_board(runs)
         render = Renderer()
         w = _Writer(out, render)
         for name in STATIC_FILES:

@@ -21,6 +21,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, wait
 from fractions import Fraction
 from typing import Any
 
+from markupsafe import Markup
+
 from benchmark.problems.model import Problem
 from benchmark.site import pages
 from benchmark.site.episodes import episode_context
@@ -86,10 +88,11 @@ def page_safe(run: SiteRun) -> list[dict[str, Any]]:
 
 
 def episode_pages(render: Renderer, run: SiteRun, row: dict[str, Any],
-                  problems: dict[str, Problem | None], images: Images,
-                  indices: Sequence[int]) -> Iterator[tuple[str, str]]:
+                  problems: dict[str, Problem | None], defs: dict[str, Markup],
+                  images: Images, indices: Sequence[int]) -> Iterator[tuple[str, str]]:
     """(path, text) of the episode pages `indices` (into `page_safe(run)`) that have a
-    transcript. `row` is the run's row (`pages.run_row`), the same on every page."""
+    transcript. `row` is what the pages show of the run (`pages.episode_run`); `defs` holds
+    each problem's map background (`svg.base_defs`), built once for every process."""
     safe = page_safe(run)
     for i in indices:
         e = safe[i]
@@ -110,7 +113,7 @@ def episode_pages(render: Renderer, run: SiteRun, row: dict[str, Any],
         context = episode_context(problem, transcript, image_src)
         yield rel, render(
             rel, "episode.html.j2", run=row, summary=e, problem=problem,
-            defs=base_defs(problem) if problem else None,
+            defs=defs.get(pid) if problem else None,
             previous=_neighbour(run, prev_e), next=_neighbour(run, next_e),
             cassette=(f"{run.source.shown_path}/{pid}/trial-{trial}.json.gz"
                       if run.source.kind == "recorded" else None),
@@ -148,6 +151,8 @@ class EpisodePages:
                  problems: dict[str, Problem | None], jobs: int,
                  log: Callable[[str], None] = lambda _m: None):
         self.runs, self.rows, self.problems, self.log = runs, rows, problems, log
+        # Every process draws with this process's backgrounds: each is built once a build.
+        self.defs = {pid: base_defs(p) for pid, p in problems.items() if p is not None}
         self.by_workers = 0  # pages that workers rendered
         self.work = deque(chunks(runs))  # shared with the feeder: it takes from the front
         self.n_chunks = len(self.work)
@@ -156,7 +161,8 @@ class EpisodePages:
         if jobs > 1 and n_pages >= PARALLEL_MIN_EPISODES:
             # Pickled now, in this thread: a worker starting later must not see the runs while
             # this thread loads a transcript into one of them (a half-made cache entry).
-            snapshot = pickle.dumps((runs, rows, problems), protocol=pickle.HIGHEST_PROTOCOL)
+            snapshot = pickle.dumps((runs, rows, problems, self.defs),
+                                    protocol=pickle.HIGHEST_PROTOCOL)
             self._feeder = _Feeder(self.work, jobs - 1, (snapshot,))
 
     def __enter__(self) -> EpisodePages:
@@ -177,7 +183,7 @@ class EpisodePages:
             r, indices = chunk
             n = 0
             for rel, text in episode_pages(render, self.runs[r], self.rows[r], self.problems,
-                                           images, indices):
+                                           self.defs, images, indices):
                 write(rel, text.encode("utf-8"))
                 n += 1
             return n
@@ -288,8 +294,9 @@ _state: dict[str, Any] = {}
 
 
 def _init_worker(snapshot: bytes) -> None:
-    runs, rows, problems = pickle.loads(snapshot)  # noqa: S301 - made by this build
-    _state.update(runs=runs, rows=rows, problems=problems, render=Renderer(), sent=set())
+    runs, rows, problems, defs = pickle.loads(snapshot)  # noqa: S301 - made by this build
+    _state.update(runs=runs, rows=rows, problems=problems, defs=defs, render=Renderer(),
+                  sent=set())
 
 
 def _worker_chunk(r: int, indices: list[int]
@@ -299,6 +306,6 @@ def _worker_chunk(r: int, indices: list[int]
     images = Images(lambda rel, data: found.append((rel, data)))
     images.done = _state["sent"]
     texts = [(rel, text.encode("utf-8")) for rel, text in episode_pages(
-        _state["render"], _state["runs"][r], _state["rows"][r], _state["problems"], images,
-        indices)]
+        _state["render"], _state["runs"][r], _state["rows"][r], _state["problems"],
+        _state["defs"], images, indices)]
     return texts, found

@@ -88,6 +88,13 @@ def _num_sort(text: str) -> float:
         return -1.0
 
 
+def episode_run(run: SiteRun) -> dict[str, Any]:
+    """What an episode page shows of its run: identity and status, nothing computed from the
+    board or the run's intervals (so the episode pages can start before either exists)."""
+    return {"id": run.id, "href": f"runs/{run.id}/index.html", "model": run.model,
+            "preset": run.preset, "status": run.status}
+
+
 def run_row(run: SiteRun) -> dict[str, Any]:
     """The run's identity and overall numbers (display strings and sort keys)."""
     cells = stat_cells(run.results.get("overall"))
