@@ -64,11 +64,23 @@ def _regular_files(folder: Path) -> list[tuple[tuple[str, ...], int]]:
 
 def listing(folder: Path) -> str:
     """The canonical text of files.json for the folder as it is now."""
-    entries = [{"path": "/".join(parts), "bytes": size,
-                "sha256": sha256_file(folder.joinpath(*parts))}
+    entries = [("/".join(parts), size, sha256_file(folder.joinpath(*parts)))
                for parts, size in _regular_files(folder)
                if not (len(parts) == 1 and parts[0] in UNLISTED)]
-    return json.dumps({"schema_version": 1, "files": entries}, indent=1, sort_keys=True) + "\n"
+    return listing_text(entries)
+
+
+def listing_text(entries: list[tuple[str, int, str]]) -> str:
+    """files.json's text for (path, bytes, sha256) entries: exactly
+    `json.dumps({"schema_version": 1, "files": [...]}, indent=1, sort_keys=True) + "\\n"`
+    (tested), written directly. With an indent, json falls back to its pure-Python encoder,
+    which took ~0.1 s of every site build for the shipped runs' 5,400 files."""
+    if not entries:
+        return '{\n "files": [],\n "schema_version": 1\n}\n'
+    items = ",\n".join(
+        f'  {{\n   "bytes": {size},\n   "path": {json.dumps(path)},\n   "sha256": '
+        f'{json.dumps(digest)}\n  }}' for path, size, digest in entries)
+    return f'{{\n "files": [\n{items}\n ],\n "schema_version": 1\n}}\n'
 
 
 TEMP_FILE = re.compile(r"^\..+\.tmp$")  # fileio's atomic-write temporary: .<name>.<random>.tmp

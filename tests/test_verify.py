@@ -9,6 +9,8 @@ import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from benchmark.cassettes import canonical_json
 from benchmark.providers.baseline_server import BaselineServer
@@ -229,6 +231,22 @@ def test_run_files_lists_regular_files_in_pathlib_order(tmp_path):
     assert listed == expected
     assert [p.as_posix() for p in listed] == [".hidden", "Z", "a/b", "a/c/d", "a-b",
                                               "sub/files.json", "é"]
+
+
+@settings(max_examples=300)
+@given(st.lists(st.tuples(st.text() | st.sampled_from(["\udc80", "a\ud800b", "x/\x7f"]),
+                          st.integers(min_value=0, max_value=2**63),
+                          st.text(alphabet="0123456789abcdef\"\\é\x00", max_size=64)),
+                max_size=6))
+def test_files_json_text_is_jsons_own(entries):
+    """`listing_text` writes what json.dumps(indent=1, sort_keys=True) would, for any paths
+    (quotes, backslashes, control characters, non-ASCII, lone surrogates) and sizes: every
+    run's hash depends on these bytes."""
+    from benchmark.sealing import listing_text
+
+    doc = {"schema_version": 1,
+           "files": [{"path": p, "bytes": n, "sha256": d} for p, n, d in entries]}
+    assert listing_text(entries) == json.dumps(doc, indent=1, sort_keys=True) + "\n"
 
 
 def test_an_unsealed_run_is_refused(run):
