@@ -29,4 +29,4 @@ echo "== the paper's own stored runs, re-checked exactly (transcribed, not repla
 hintbench results transcribed/paper-gemini-1.5-pro-collision transcribed/paper-claude-3.5-sonnet-label-text
 echo
 echo "== build the static leaderboard site from the shipped runs"
-hintbench site build --out _site
+hintbench site build --out _site --jobs 2
