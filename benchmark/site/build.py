@@ -125,15 +125,19 @@ class _Writer:
         """Remove the previous build's files that this build did not write, then its folders
         that are left empty."""
         for rel in self._old.keys() - self._written:
-            (self.out / rel).unlink()
+            (self.out / rel).unlink(missing_ok=True)
         kept = {f.rpartition("/")[0] for f in self._written}
         needed = set()
         for folder in kept:
             while folder and folder not in needed:
                 needed.add(folder)
                 folder = folder.rpartition("/")[0]
-        for folder in sorted(self._dirs - needed, key=len, reverse=True):
-            (self.out / folder).rmdir()
+        for folder in sorted(self._dirs - needed, key=len, reverse=True):  # innermost first
+            path = self.out / folder
+            try:
+                path.rmdir()
+            except OSError:  # something appeared in it during the build: it goes too
+                shutil.rmtree(path)
 
 
 def _existing(out: Path) -> tuple[dict[str, int], set[str]]:
@@ -363,8 +367,8 @@ def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
 
         episodes = episode_pages.write(render, Images(w.binary), write)
     w.finish()
-    shared = (f" ({episode_pages.by_workers} episode pages rendered by {jobs - 1} worker(s))"
-              if jobs > 1 else "")
+    shared = (f" ({episode_pages.by_workers} episode pages rendered by "
+              f"{episode_pages.workers} worker(s))" if episode_pages.workers else "")
     log(f"wrote {w.pages} pages for {len(runs)} runs into {out}{shared}")
     return BuildReport(out=out, runs=len(runs), episodes=episodes, problems=len(known),
                        comparisons=sum(len(t.pairs) for sec in sections for t in sec.tables))

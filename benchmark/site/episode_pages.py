@@ -164,6 +164,7 @@ class EpisodePages:
             snapshot = pickle.dumps((runs, rows, problems, self.defs),
                                     protocol=pickle.HIGHEST_PROTOCOL)
             self._feeder = _Feeder(self.work, jobs - 1, (snapshot,))
+        self.workers = jobs - 1 if self._feeder is not None else 0
 
     def __enter__(self) -> EpisodePages:
         if self._feeder is not None:
