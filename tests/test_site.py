@@ -407,6 +407,27 @@ def test_pages_rendered_by_workers_are_the_same_bytes(sources, site, tmp_path, m
     assert getattr(forkserver._forkserver, "_forkserver_pid", None) is None
 
 
+def test_a_build_that_fails_while_workers_render_leaves_no_process(sources, tmp_path,
+                                                                 monkeypatch):
+    """An error in this process while the workers are rendering (here: in the problem
+    pages) propagates, and no worker or fork server is left behind."""
+    import multiprocessing
+    from multiprocessing import forkserver
+
+    from benchmark.site import build
+
+    _small_chunks(monkeypatch)
+
+    def broken(*_args, **_kwargs):
+        raise RuntimeError("a problem page failed")
+
+    monkeypatch.setattr(build, "_other_pages", broken)
+    with pytest.raises(RuntimeError, match="a problem page failed"):
+        build_site(sources, tmp_path / "broken", jobs=2)
+    assert multiprocessing.active_children() == []
+    assert getattr(forkserver._forkserver, "_forkserver_pid", None) is None
+
+
 def test_a_chunk_a_worker_fails_is_rendered_here(sources, site, tmp_path, monkeypatch):
     """Workers that fail (an exception, a broken pool, a pool that cannot start) lose no page:
     their chunks are rendered in this process, and the folder is the same."""

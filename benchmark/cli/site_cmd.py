@@ -17,10 +17,11 @@ def site() -> None:
               help="A recorded run, a run directory, or a folder of them (repeatable) "
               "[default: every run under cassettes/].")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Output folder, e.g. _site (cleared first when it holds a previous build).")
+              help="Output folder, e.g. _site (a previous build there is replaced; any "
+              "other non-empty folder is refused).")
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
-              help="Worker processes: for a verification the cache does not hold, and for "
-              "rendering the episode pages.")
+              help="Parallelism: N worker processes verify the runs the cache holds no pass "
+              "for, and this process with N-1 workers renders the episode pages.")
 @click.option("--quiet", is_flag=True, help="Only print the path of index.html.")
 @click.option("--allow-failed", is_flag=True,
               help="Exit 0 even when a recorded run fails verification (it is still shown as "
