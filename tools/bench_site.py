@@ -4,6 +4,9 @@
     python tools/bench_site.py [--root DIR] [--out DIR] [--repeats N] [--jobs 2] [--json]
 
 `--root` measures another checkout on the same runs (see tools/benchtargets.py).
+`--against DIR` compares the warm build of this checkout (or --root's) with DIR's in one run:
+each repeat builds once with each, one fresh process per build, alternating, so the host's
+drift falls on both; it prints both and their ratio. The other figures are not measured then.
 
 Measured, each with a fresh verification cache where a cache would change the figure:
 * `hintbench verify` of the shipped runs (--jobs N) and a cold `hintbench site build` (--jobs N,
@@ -50,6 +53,54 @@ def command(args: list[str], cache: str) -> tuple[float, float]:
     return wall, quiet.value
 
 
+def child_build(out: Path, jobs: int) -> None:
+    """One warm build in this fresh process (`--child-build`): prints its seconds as JSON."""
+    import inspect
+
+    from benchmark.site.build import build_site
+    from benchmark.site.collect import collect_runs, find_run_paths
+
+    paths = find_run_paths([HERE / "cassettes", HERE / "transcribed"])
+    extra = {"jobs": jobs} if "jobs" in inspect.signature(build_site).parameters else {}
+    t0 = time.perf_counter()
+    build_site(collect_runs(paths), out, **extra)
+    print(json.dumps({"seconds": time.perf_counter() - t0}))
+
+
+def against(other: Path, repeats: int, jobs: int, out: Path) -> int:
+    """The paired comparison of `--against` (see the module docstring)."""
+    roots = {"this": ROOT, "against": other.resolve()}
+    caches = {}
+    for name, root in roots.items():  # each checkout verifies into its own cache once
+        caches[name] = tempfile.mkdtemp(prefix=f"bench-cache-{name}-")
+        env = {**os.environ, "PYTHONPATH": str(root), "HINTBENCH_CACHE_DIR": caches[name]}
+        done = subprocess.run([sys.executable, "-m", "benchmark", "verify",
+                               str(HERE / "cassettes"), "--jobs", str(jobs)], cwd=root,
+                              env=env, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise SystemExit(f"hintbench verify failed under {root}")
+    times: dict[str, list[float]] = {name: [] for name in roots}
+    for k in range(repeats):
+        for name in ("against", "this") if k % 2 == 0 else ("this", "against"):
+            env = {**os.environ, "HINTBENCH_CACHE_DIR": caches[name]}
+            child = subprocess.run([sys.executable, __file__, "--root", str(roots[name]),
+                                    "--child-build", str(out / f"{name}-{k}"),
+                                    "--jobs", str(jobs)],
+                                   env=env, capture_output=True, text=True)
+            if child.returncode != 0:
+                sys.stderr.write(child.stderr[-2000:])
+                raise SystemExit(f"the warm build failed under {roots[name]}")
+            times[name].append(json.loads(child.stdout.strip().splitlines()[-1])["seconds"])
+    best = {name: min(t) for name, t in times.items()}
+    for name, root in roots.items():
+        print(f"{name:8s} {root}: warm builds {', '.join(f'{t:.2f}' for t in times[name])} s; "
+              f"best {best[name]:.2f} s")
+    pairs = [a / b for a, b in zip(times["this"], times["against"], strict=True)]
+    print(f"this / against: best {best['this'] / best['against']:.2f}; per repeat "
+          f"{', '.join(f'{r:.2f}' for r in pairs)} (below 1: this checkout is faster)")
+    return 0
+
+
 def main(argv: list[str]) -> int:
     import argparse
 
@@ -58,7 +109,14 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    parser.add_argument("--against", type=Path, help="another checkout: compare warm builds")
+    parser.add_argument("--child-build", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.child_build is not None:
+        child_build(args.child_build, args.jobs)
+        return 0
+    if args.against is not None:
+        return against(args.against, max(2, args.repeats * 2), args.jobs, args.out)
     sources = [str(HERE / "cassettes"), str(HERE / "transcribed")]
 
     verify_s, verify_load = command(["verify", sources[0], "--jobs", str(args.jobs)],
