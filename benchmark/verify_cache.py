@@ -13,6 +13,9 @@ The cache lives in `$HINTBENCH_CACHE_DIR`, else `$XDG_CACHE_HOME/hintbench`, els
 `~/.cache/hintbench`: never inside a run folder or the checkout, so a submission cannot supply
 an entry (a file in a submission, `verification.json` included, is a receipt at most). Only
 passes are stored; a failed run is verified again next time.
+
+A site build also keeps here the passing re-checks of transcribed runs (`recheck_key`: their
+content hash and the sources hash), so a warm build does not re-check them again (~0.2 s).
 """
 
 from __future__ import annotations
@@ -105,6 +108,39 @@ def lookup(folder: Path, doc: dict[str, Any]) -> Entry | None:
     if not (replay / "run.json").is_file():
         return None
     return Entry(key, record, replay)
+
+
+def _recheck_file(folder: Path) -> Path:
+    name = hashlib.sha256(str(folder.resolve()).encode("utf-8", "surrogateescape")).hexdigest()
+    return cache_dir() / "rechecked" / f"{name[:32]}.json"
+
+
+def recheck_key(folder: Path) -> str:
+    """The key of a transcribed run's re-check: its content hash and this hintbench's sources
+    (the re-check replays nothing, so no package version takes part)."""
+    from benchmark.sealing import run_hash
+
+    parts = {"kind": "transcribed re-check", "run_hash": run_hash(folder),
+             "sources": sources_hash(), "schema_version": SCHEMA_VERSION}
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+def rechecked(folder: Path, key: str) -> bool:
+    """True when a site build re-checked exactly these files under exactly this hintbench
+    (`key` from `recheck_key`) and they passed."""
+    try:
+        record = json.loads(_recheck_file(folder).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(record, dict) and record.get("key") == key
+
+
+def store_recheck(folder: Path, key: str) -> None:
+    """Keep a transcribed run's passing re-check: one small file per run folder, replaced by
+    the next pass, so the cache holds one entry per folder."""
+    where = _recheck_file(folder)
+    where.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(where, json.dumps({"key": key, "schema_version": SCHEMA_VERSION}) + "\n")
 
 
 def staging_dir() -> Path:

@@ -56,6 +56,44 @@ def test_a_tampered_transcript_fails_its_re_check(tmp_path):
     assert "stored verdict is not the checker's" in recheck_transcribed(copy, doc)
 
 
+def test_a_site_build_re_checks_a_transcribed_run_once_per_content_and_code(tmp_path,
+                                                                            monkeypatch):
+    """A passing re-check is kept in the verification cache: the next build of the same
+    files under the same hintbench does not re-check, an edited transcript or other sources
+    are re-checked again (and a tampered copy fails), and a failure is never kept."""
+    from benchmark import verify_cache
+    from benchmark.site import collect
+
+    monkeypatch.setenv("HINTBENCH_CACHE_DIR", str(tmp_path / "cache"))
+    copy = tmp_path / GEMINI
+    shutil.copytree(TRANSCRIBED / GEMINI, copy)
+    calls: list[Path] = []
+    real = collect.recheck_transcribed
+
+    def counted(path, doc):  # type: ignore[no-untyped-def]
+        calls.append(path)
+        return real(path, doc)
+
+    monkeypatch.setattr(collect, "recheck_transcribed", counted)
+
+    def status() -> str:
+        [source] = collect.collect_runs([copy])
+        return source.status
+
+    assert status() == "transcribed" and len(calls) == 1
+    assert status() == "transcribed" and len(calls) == 1  # the kept pass: no re-check
+    monkeypatch.setattr(verify_cache, "sources_hash", lambda: "other sources")
+    assert status() == "transcribed" and len(calls) == 2  # another hintbench re-checks
+    doc = run_doc(GEMINI)
+    first = next(e for e in doc["episodes"] if e.get("recheckable"))
+    episode = copy / "episodes" / first["problem"] / "trial-0.json"
+    transcript = json.loads(episode.read_text())
+    transcript["turns"][0]["parsed"] = [["1", "1"], ["19", "19"]]
+    episode.write_text(json.dumps(transcript))
+    assert status() == "failed" and len(calls) == 3
+    assert status() == "failed" and len(calls) == 4  # a failure is not kept
+
+
 def test_the_known_vertex_contact_is_listed():
     """The "Claude" episode on paper-k3-19: its last path passes exactly through a vertex of
     its first obstacle at (15.1, 16.2); the framework scored it a success."""

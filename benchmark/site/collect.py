@@ -123,6 +123,20 @@ def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
         return f"the run is malformed ({type(exc).__name__}: {exc})"
 
 
+def _recheck_once(path: Path, doc: dict[str, Any]) -> str | None:
+    """`recheck_transcribed`, unless the cache holds a pass of exactly these files under
+    exactly this hintbench; a pass is stored."""
+    from benchmark import verify_cache
+
+    key = verify_cache.recheck_key(path)
+    if verify_cache.rechecked(path, key):
+        return None
+    failure = recheck_transcribed(path, doc)
+    if failure is None:
+        verify_cache.store_recheck(path, key)
+    return failure
+
+
 def collect_runs(paths: Sequence[Path] | None, *, jobs: int = 1, log: Log = lambda _m: None
                  ) -> list[RunSource]:
     """Classify, verify (when the cache has no pass) and return the runs, in the order found."""
@@ -183,7 +197,7 @@ def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
             log(f"skipping {path}: the run is not complete")
             continue
         if "transcribed" in doc:
-            failure = recheck_transcribed(path, doc)
+            failure = _recheck_once(path, doc)
             if failure:
                 log(f"warning: {path} failed its re-check, so it is shown as failed: {failure}")
             sources.append(RunSource("transcribed", path, doc,
