@@ -78,8 +78,12 @@ def cache_key(folder: Path, doc: dict[str, Any]) -> str:
     """The entry's key for a run folder as it is now (see the module docstring)."""
     from benchmark.sealing import run_hash
 
-    parts = {"run_hash": run_hash(folder), "sources": sources_hash(),
-             "versions": _request_versions(doc), "schema_version": SCHEMA_VERSION}
+    return _digest({"run_hash": run_hash(folder), "sources": sources_hash(),
+                    "versions": _request_versions(doc), "schema_version": SCHEMA_VERSION})
+
+
+def _digest(parts: dict[str, Any]) -> str:
+    """A key: the sha256 of the parts as canonical JSON."""
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode("utf-8")).hexdigest()
 
 
@@ -120,9 +124,8 @@ def recheck_key(folder: Path) -> str:
     (the re-check replays nothing, so no package version takes part)."""
     from benchmark.sealing import run_hash
 
-    parts = {"kind": "transcribed re-check", "run_hash": run_hash(folder),
-             "sources": sources_hash(), "schema_version": SCHEMA_VERSION}
-    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode("utf-8")).hexdigest()
+    return _digest({"kind": "transcribed re-check", "run_hash": run_hash(folder),
+                    "sources": sources_hash(), "schema_version": SCHEMA_VERSION})
 
 
 def rechecked(folder: Path, key: str) -> bool:
@@ -137,10 +140,15 @@ def rechecked(folder: Path, key: str) -> bool:
 
 def store_recheck(folder: Path, key: str) -> None:
     """Keep a transcribed run's passing re-check: one small file per run folder, replaced by
-    the next pass, so the cache holds one entry per folder."""
+    the next pass, so the cache holds one entry per folder. A cache that cannot be written
+    only means the next build re-checks again: the build itself goes on."""
     where = _recheck_file(folder)
-    where.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(where, json.dumps({"key": key, "schema_version": SCHEMA_VERSION}) + "\n")
+    try:
+        where.parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(where, json.dumps({"key": key, "schema_version": SCHEMA_VERSION})
+                          + "\n")
+    except OSError:
+        pass
 
 
 def staging_dir() -> Path:

@@ -92,6 +92,11 @@ def test_a_site_build_re_checks_a_transcribed_run_once_per_content_and_code(tmp_
     episode.write_text(json.dumps(transcript))
     assert status() == "failed" and len(calls) == 3
     assert status() == "failed" and len(calls) == 4  # a failure is not kept
+    blocked = tmp_path / "a file, not a folder"
+    blocked.write_text("")
+    monkeypatch.setenv("HINTBENCH_CACHE_DIR", str(blocked))  # a cache that cannot be written
+    shutil.copytree(TRANSCRIBED / GEMINI, copy, dirs_exist_ok=True)
+    assert status() == "transcribed" and len(calls) == 5  # re-checked; the build goes on
 
 
 def test_the_known_vertex_contact_is_listed():
