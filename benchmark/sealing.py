@@ -40,14 +40,13 @@ def run_files(folder: Path) -> list[Path]:
 
     A symlink is never listed or followed, nor is anything but a regular file. The order is
     pathlib's (by path components), which files.json has always used."""
-    return [Path(*parts) for parts, _size in _regular_files(folder)
-            if not (len(parts) == 1 and parts[0] in UNLISTED)]
+    return [Path(*parts) for parts, _size in _listed_files(folder)]
 
 
-def _regular_files(folder: Path) -> list[tuple[tuple[str, ...], int]]:
-    """(path components, size) of every regular file under `folder`, sorted by components.
-    One scandir walk: a run of 1,300 files was 10 ms here against 60 ms for rglob with a
-    stat per test."""
+def _listed_files(folder: Path) -> list[tuple[tuple[str, ...], int]]:
+    """(path components, size) of every file files.json lists, sorted by components: every
+    regular file, except the bookkeeping files at the top. One scandir walk: a run of 1,300
+    files was 10 ms here against 60 ms for rglob with a stat per test."""
     out: list[tuple[tuple[str, ...], int]] = []
     stack: list[tuple[str, ...]] = [()]
     while stack:
@@ -56,7 +55,8 @@ def _regular_files(folder: Path) -> list[tuple[tuple[str, ...], int]]:
             for entry in entries:
                 if entry.is_dir(follow_symlinks=False):
                     stack.append((*parts, entry.name))
-                elif entry.is_file(follow_symlinks=False):
+                elif entry.is_file(follow_symlinks=False) and (
+                        parts or entry.name not in UNLISTED):  # bookkeeping: the top only
                     out.append(((*parts, entry.name), entry.stat(follow_symlinks=False).st_size))
     out.sort()
     return out
@@ -65,8 +65,7 @@ def _regular_files(folder: Path) -> list[tuple[tuple[str, ...], int]]:
 def listing(folder: Path) -> str:
     """The canonical text of files.json for the folder as it is now."""
     entries = [("/".join(parts), size, sha256_file(folder.joinpath(*parts)))
-               for parts, size in _regular_files(folder)
-               if not (len(parts) == 1 and parts[0] in UNLISTED)]
+               for parts, size in _listed_files(folder)]
     return listing_text(entries)
 
 
