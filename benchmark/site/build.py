@@ -74,13 +74,17 @@ class _Writer:
     """
 
     def __init__(self, out: Path, render: Renderer):
-        self.out, self.render, self.pages = out, render, 0
+        self.out, self.render = out, render
         self._old, self._dirs = _existing(out)
         self._written: set[str] = set()
 
     def page(self, rel: str, template: str, **context: Any) -> None:
         self.text(rel, self.render(rel, template, **context))
-        self.pages += 1
+
+    @property
+    def pages(self) -> int:
+        """The HTML pages written so far."""
+        return sum(rel.endswith(".html") for rel in self._written)
 
     def text(self, rel: str, text: str) -> None:
         self.binary(rel, text.encode("utf-8"))
@@ -360,12 +364,7 @@ def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
                    **pages.run_context(run, paper, sections))
         known = {pid: p for pid, p in problems.items() if p is not None}
         _other_pages(w, runs, sections, known)
-
-        def write(rel: str, data: bytes) -> None:
-            w.binary(rel, data)
-            w.pages += rel.endswith(".html")
-
-        episodes = episode_pages.write(render, Images(w.binary), write)
+        episodes = episode_pages.write(render, Images(w.binary), w.binary)
     w.finish()
     shared = (f" ({episode_pages.by_workers} episode pages rendered by "
               f"{episode_pages.workers} worker(s))" if episode_pages.workers else "")
