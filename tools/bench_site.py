@@ -39,31 +39,38 @@ from benchtargets import HERE, OthersLoad, Target, print_targets, use_root  # no
 ROOT = use_root(sys.argv)
 
 
-def command(args: list[str], cache: str) -> tuple[float, float]:
-    """(wall s, others' load) of `hintbench ARGS` under the measured checkout."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "HINTBENCH_CACHE_DIR": cache}
+def command(args: list[str], cache: str, root: Path = ROOT) -> tuple[float, float]:
+    """(wall s, others' load) of `hintbench ARGS` under a checkout (the measured one)."""
+    env = {**os.environ, "PYTHONPATH": str(root), "HINTBENCH_CACHE_DIR": cache}
     with OthersLoad() as quiet:
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=ROOT, env=env,
+        proc = subprocess.run([sys.executable, "-m", "benchmark", *args], cwd=root, env=env,
                               capture_output=True, text=True)
         wall = time.perf_counter() - t0
     if proc.returncode != 0:
         sys.stderr.write(proc.stdout[-2000:] + proc.stderr[-2000:])
-        raise SystemExit(f"hintbench {args[0]} failed under {ROOT}")
+        raise SystemExit(f"hintbench {args[0]} failed under {root}")
     return wall, quiet.value
+
+
+def build_options(jobs: int) -> dict[str, int]:
+    """As `site build --jobs N` builds: `jobs` for checkouts whose build takes it."""
+    import inspect
+
+    from benchmark.site.build import build_site
+
+    return {"jobs": jobs} if "jobs" in inspect.signature(build_site).parameters else {}
 
 
 def child_build(out: Path, jobs: int) -> None:
     """One warm build in this fresh process (`--child-build`): prints its seconds as JSON."""
-    import inspect
-
     from benchmark.site.build import build_site
     from benchmark.site.collect import collect_runs, find_run_paths
 
     paths = find_run_paths([HERE / "cassettes", HERE / "transcribed"])
-    extra = {"jobs": jobs} if "jobs" in inspect.signature(build_site).parameters else {}
+    options = build_options(jobs)
     t0 = time.perf_counter()
-    build_site(collect_runs(paths), out, **extra)
+    build_site(collect_runs(paths), out, **options)
     print(json.dumps({"seconds": time.perf_counter() - t0}))
 
 
@@ -73,12 +80,7 @@ def against(other: Path, repeats: int, jobs: int, out: Path) -> int:
     caches = {}
     for name, root in roots.items():  # each checkout verifies into its own cache once
         caches[name] = tempfile.mkdtemp(prefix=f"bench-cache-{name}-")
-        env = {**os.environ, "PYTHONPATH": str(root), "HINTBENCH_CACHE_DIR": caches[name]}
-        done = subprocess.run([sys.executable, "-m", "benchmark", "verify",
-                               str(HERE / "cassettes"), "--jobs", str(jobs)], cwd=root,
-                              env=env, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise SystemExit(f"hintbench verify failed under {root}")
+        command(["verify", str(HERE / "cassettes"), "--jobs", str(jobs)], caches[name], root)
     times: dict[str, list[float]] = {name: [] for name in roots}
     for k in range(repeats):
         for name in ("against", "this") if k % 2 == 0 else ("this", "against"):
@@ -141,10 +143,7 @@ def main(argv: list[str]) -> int:
             return inner(problem)
 
         svg._base_defs = counting
-    import inspect
-
-    # As `site build --jobs N` builds: checkouts whose build renders pages in workers get them.
-    build_args = {"jobs": args.jobs} if "jobs" in inspect.signature(build_site).parameters else {}
+    build_args = build_options(args.jobs)
     times, loads = [], []
     report = None
     for k in range(max(1, args.repeats) + 1):  # fresh folders, then a rebuild over the last
