@@ -17,6 +17,7 @@ import json
 import multiprocessing as mp
 import os
 import re
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -321,6 +322,36 @@ def process_pool(jobs: int, modules: tuple[str, ...], setup: Callable[..., None]
         pool.shutdown(wait=True)
         if forked_from is not None:
             _stop_fork_server()
+
+
+@contextlib.contextmanager
+def forking_pool(jobs: int, modules: tuple[str, ...], setup: Callable[..., None] | None = None,
+                 setup_args: tuple[Any, ...] = ()) -> Iterator[ProcessPoolExecutor]:
+    """A pool of `jobs` workers that are forks of this process, all made at the first submit,
+    when forking is safe: on Linux, from a process that runs no other thread (a fork copies
+    only the forking thread, and a lock another thread held would stay held in the child).
+    A fork costs milliseconds where a fork server's start costs a few tenths of a second, and
+    the workers start with everything this process imported and cached. Elsewhere, and
+    whenever this process runs threads, it is `process_pool` (a fork server importing
+    `modules`). Every worker is gone when the block ends."""
+    if not (sys.platform == "linux" and threading.active_count() == 1
+            and "fork" in mp.get_all_start_methods()):
+        with process_pool(jobs, modules, setup, setup_args) as pool:
+            yield pool
+        return
+    # With the fork method the pool forks every worker at the first submit, before it starts
+    # its own threads (concurrent.futures since Python 3.11), so each fork sees this thread
+    # alone.
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork"),
+                               initializer=_init_pool_worker,
+                               initargs=(os.getpid(), None, setup, setup_args))
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 def _init_pool_worker(parent_pid: int, forked_from: tuple[dict[str, str], str] | None,

@@ -111,6 +111,19 @@ def test_terminating_decimals_on_big_denominators(value, terminates):
     assert is_terminating(value) is terminates
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 80), st.integers(0, 40), st.sampled_from([1, 3, 7, 9, 11, 21, 2**61 - 1]),
+       st.integers(-10**6, 10**6))
+def test_a_fraction_terminates_exactly_when_its_denominator_is_two_and_five_only(twos, fives,
+                                                                                   other, num):
+    value = F(num, 2**twos * 5**fives * other)
+    reduced = value.denominator
+    for p in (2, 5):
+        while reduced % p == 0:
+            reduced //= p
+    assert is_terminating(value) is (reduced == 1)
+
+
 @pytest.mark.parametrize("value, text", [
     (F(0), "0"), (F(5), "5"), (F(-3, 10), "-0.3"), (F(1, 8), "0.125"), (F(-12345, 100), "-123.45"),
     (F(10**6), "1000000"), (F(1, 2**10), "0.0009765625"), (F(7, 5**4), "0.0112"),
@@ -396,6 +409,57 @@ def test_a_batch_path_reads_as_parse_path_of_loads_exact_reads_it(pairs):
             return (type(exc).__name__, str(exc))
 
     assert outcome(numbers.loads_path_numbers) == outcome(loads_exact)
+
+
+@settings(max_examples=500, deadline=None)
+@given(_LITERAL)
+def test_a_plain_literal_read_from_its_digits_is_what_decimal_reads(text):
+    """The fast route of loads_path_numbers (digits straight to a Fraction) either declines or
+    gives exactly the Decimal route's Fraction: catches a lost sign, trailing zeros counted as
+    places, a limit that lets a bigger number through, or an exponent read as digits."""
+    fast = numbers._plain_decimal(text)
+    if fast is None:
+        return
+    assert type(fast) is Fraction
+    assert fast == to_fraction(Decimal(text), bounded=True)
+    assert (fast.numerator, fast.denominator) == Fraction(Decimal(text)).as_integer_ratio()
+
+
+@pytest.mark.parametrize("text, value", [
+    ("4.5", F(9, 2)), ("-0.25", F(-1, 4)), ("2.50", F(5, 2)), ("-0.0", F(0)), ("1000000.0", F(10**6)),
+    ("-1000000.000", F(-10**6)), ("0.123456789012345678", F(123456789012345678, 10**18)),  # 20 characters
+])
+def test_plain_literals_within_the_limits_take_the_fast_route(text, value):
+    assert numbers._plain_decimal(text) == value
+
+
+@pytest.mark.parametrize("text", [
+    "1000000.1", "-1000000.01", "1.5e2", "1.5E2", "0.1234567890123456789",  # 21 characters
+])
+def test_literals_near_or_past_a_limit_or_with_an_exponent_take_the_decimal_route(text):
+    assert numbers._plain_decimal(text) is None
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(-10**40, 10**40), st.integers(1, 10**40))
+def test_fraction_of_is_fractions_own_constructor(num, den):
+    built = numbers.fraction_of(num, den)
+    reference = Fraction(num, den)
+    assert type(built) is Fraction and built == reference
+    assert (built.numerator, built.denominator) == (reference.numerator, reference.denominator)
+    assert hash(built) == hash(reference) and str(built) == str(reference)
+
+
+def test_fraction_of_refuses_a_denominator_that_is_not_positive():
+    for den in (0, -1, -10):
+        with pytest.raises(ValueError, match="positive denominator"):
+            numbers.fraction_of(1, den)
+
+
+def test_this_python_builds_fractions_the_fast_way():
+    """CPython 3.11-3.14 keep a Fraction in two slots, so the checker's shortcut is in use here
+    (on another Python it falls back to Fraction's constructor, the same values)."""
+    assert numbers.fraction_of is numbers._fraction_of_lowest_terms
 
 
 def test_a_fraction_subclass_takes_the_general_branch_and_its_bounds():

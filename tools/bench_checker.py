@@ -25,7 +25,8 @@ obstacles checks in <= 300 us median with `exact`; `exact` >= 0.5x shapely's pai
 only on a quiet machine, see benchtargets.py): a 5-segment path against 3 obstacles <= 30 us warm
 (median); a colliding 30 x 20 path <= 150 us; batch `hintbench check --paths-file F --json` >=
 10,000 lines/s on 10,000 lines of 10-waypoint paths spread over the 110 shipped handcrafted and
-random problems, output to a file.
+random problems, output to a file: `--jobs 1` and `--jobs 2` alternate, best of 2 fresh processes
+each, and the target takes the faster (a checkout from before `--jobs` gives `--jobs 1` only).
 
     python tools/bench_checker.py [--root DIR] [--quick] ...   (--root: see benchtargets.py)
 
@@ -214,9 +215,12 @@ def small_cases(rng: Random, n: int) -> list[Case]:
     return cases
 
 
-def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7) -> tuple[float, float]:
-    """(lines/s, others' load) of `hintbench check --paths-file F --json > file` on n_lines of
-    10-waypoint paths spread over the shipped handcrafted and random problems."""
+def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7, jobs: Sequence[int] = (1, 2),
+                      repeats: int = 2) -> dict[int, tuple[float | None, float]]:
+    """{jobs: (lines/s or None, others' load)} of `hintbench check --paths-file F --json
+    --jobs N > file` on n_lines of 10-waypoint paths spread over the shipped handcrafted and
+    random problems: the best of `repeats` fresh processes per setting, the settings
+    alternating. None for a checkout whose `check` has no --jobs (before 2026-12-15)."""
     import os
     import subprocess
     import tempfile
@@ -232,17 +236,36 @@ def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7) -> tuple[float, floa
         pts = [[round(x0 + rng.random() * (x1 - x0), 3), round(y0 + rng.random() * (y1 - y0), 3)]
                for _ in range(10)]
         lines.append(json.dumps({"problem": p.id, "path": pts}))
+    best: dict[int, float | None] = {}
+    loads: dict[int, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         src, dst = Path(tmp) / "paths.jsonl", Path(tmp) / "verdicts.jsonl"
         src.write_text("\n".join(lines) + "\n")
-        with OthersLoad() as quiet, dst.open("wb") as out:
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "benchmark", "check", "--paths-file", str(src),
-                            "--json"], stdout=out, check=True, cwd=ROOT,
-                           env={**os.environ, "PYTHONPATH": str(ROOT)})
-            wall = time.perf_counter() - t0
-        assert sum(1 for _ in dst.open()) == n_lines
-    return n_lines / wall, quiet.value
+        outputs: dict[int, bytes] = {}
+        for _ in range(repeats):
+            for n in jobs:
+                if n in best and best[n] is None:
+                    continue
+                extra = [] if n == 1 else ["--jobs", str(n)]
+                with OthersLoad() as quiet, dst.open("wb") as out:
+                    t0 = time.perf_counter()
+                    done = subprocess.run(
+                        [sys.executable, "-m", "benchmark", "check", "--paths-file", str(src),
+                         "--json", *extra], stdout=out, stderr=subprocess.PIPE, cwd=ROOT,
+                        env={**os.environ, "PYTHONPATH": str(ROOT)})
+                    wall = time.perf_counter() - t0
+                if done.returncode != 0:
+                    if b"No such option" not in done.stderr:
+                        raise SystemExit(done.stderr.decode(errors="replace"))
+                    best[n] = None
+                    continue
+                outputs[n] = dst.read_bytes()
+                assert outputs[n].count(b"\n") == n_lines
+                rate = n_lines / wall
+                if best.get(n) is None or rate > best[n]:  # type: ignore[operator]
+                    best[n], loads[n] = rate, quiet.value
+        assert len(set(outputs.values())) <= 1, "--jobs changed the output"
+    return {n: (best[n], loads.get(n, 0.0)) for n in jobs}
 
 
 def n_pairs(case: Case) -> int:
@@ -684,15 +707,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"vs shipped z3 engine {opt(r_z3, '.0f')}x)")
     say(f"  (d) planner <= {TARGET_PLANNER_MS:.0f} ms median on maze: "
         f"{verdict_line(targets['planner_maze_le_50ms'])} ({opt(planner_ms, '.1f')} ms)")
-    log("batch check: 10,000 lines ...")
-    rate, load_batch = batch_lines_per_s(2_000 if quick else 10_000)
-    figures["batch_lines_per_s"], figures["batch_others_load"] = rate, load_batch
+    log("batch check: 10,000 lines, --jobs 1 and 2 alternating ...")
+    batch = batch_lines_per_s(2_000 if quick else 10_000)
+    rate1, load1 = batch[1]
+    rate2, load2 = batch[2]
+    figures["batch_lines_per_s"], figures["batch_others_load"] = rate1, load1
+    figures["batch_jobs2_lines_per_s"], figures["batch_jobs2_others_load"] = rate2, load2
+    say(f"batch check: {opt(rate1, ',.0f')} lines/s with --jobs 1, {opt(rate2, ',.0f')} with "
+        f"--jobs 2" + (f" ({rate2 / rate1:.2f}x)" if rate1 and rate2 else
+                       " (this checkout's check has no --jobs)"))
+    # The target is the faster setting: --jobs 2 where the checkout has it (2 cores here).
+    rate, load_batch = max(((r, ld) for r, ld in batch.values() if r is not None),
+                           key=lambda x: x[0])
     fixed = [
         Target("exact check, 5 segments x 3 obstacles, warm (median)",
                figures["small_5x3_median_us"], 30.0, "us", others_load=load_small),
         Target("exact check, 30 x 20 colliding, with witnesses (median)",
                figures["colliding_30x20_median_us"], 150.0, "us", others_load=load_hit),
-        Target("batch check --paths-file --json, 10-waypoint lines", rate, 10_000.0,
+        Target("batch check --paths-file --json, faster of --jobs 1, 2", rate, 10_000.0,
                "lines/s", higher_is_better=True, others_load=load_batch),
     ]
     figures["fixed_cost_targets"] = [t.to_json() for t in fixed]

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from benchmark.checker.verdict import PathFacts
+from benchmark.geometry.numbers import fraction_of
 from benchmark.geometry.polygon import Point, Polygon
 from benchmark.problems.model import Problem
 
@@ -289,27 +290,33 @@ def collision_matrix(
     return ~sep
 
 
-def _clip_midpoint(ax: int, ay: int, dx: int, dy: int, c0s: Sequence[int],
-                   c1s: Sequence[int], scale: int) -> Point:
-    """a + t d (over `scale`) for t the midpoint of {t in [0, 1] : c0 + t c1 >= 0 for all}.
+def _clip_midpoint(ax: int, ay: int, bx: int, by: int, lines: Lines, scale: int) -> Point:
+    """a + t (b - a) (over `scale`) for t the midpoint of {t in [0, 1] : a + t (b - a) is in
+    the polygon of `lines`}, that is of {t : c0 + t c1 >= 0 for every edge}, where c0 =
+    cross(edge, a - v) and c1 = cross(edge, b - a).
 
-    The constraint set is known to be non-empty (the segment meets the polygon). Zero c1
-    constrain nothing here. One Fraction per coordinate; the rest is integer arithmetic.
+    The constraint set is known to be non-empty (the segment meets the polygon). An edge with
+    c1 = 0 constrains nothing here, so its c0 is not computed. The two coordinates are exact
+    Fractions; the rest is integer arithmetic.
     """
+    dx, dy = bx - ax, by - ay
     lo_n, lo_d = 0, 1
     hi_n, hi_d = 1, 1
-    for c0, c1 in zip(c0s, c1s, strict=True):
+    for a, b, c in lines:
+        c1 = a * dx + b * dy
         if c1 > 0:  # t >= -c0/c1
+            c0 = a * ax + b * ay + c
             if -c0 * lo_d > lo_n * c1:
                 lo_n, lo_d = -c0, c1
         elif c1 < 0:  # t <= -c0/c1 = c0/(-c1)
+            c0 = a * ax + b * ay + c
             if c0 * hi_d < hi_n * -c1:
                 hi_n, hi_d = c0, -c1
     # t = (lo_n/lo_d + hi_n/hi_d) / 2 = tn / td
     tn = lo_n * hi_d + hi_n * lo_d
     td = 2 * lo_d * hi_d
     den = td * scale
-    return (Fraction(ax * td + tn * dx, den), Fraction(ay * td + tn * dy, den))
+    return (fraction_of(ax * td + tn * dx, den), fraction_of(ay * td + tn * dy, den))
 
 
 # Below this many waypoint x edge evaluations, plain Python integers beat numpy's per-call
@@ -395,11 +402,7 @@ def _small_path_facts(cp: CompiledProblem, xs: list[int], ys: list[int], scale: 
                 sides = [la * vx + lb * vy + lc for vx, vy in vertices]
                 if min(sides) > 0 or max(sides) < 0:
                     continue
-                # A hit: c0 = cross(edge, a - v) and c1 = cross(edge, b - a) per edge.
-                dx, dy = bx - ax, by - ay
-                c0 = [a * ax + b * ay + c for a, b, c in lines]
-                c1 = [a * dx + b * dy for a, b, _ in lines]
-                hits[s].append((j, _clip_midpoint(ax, ay, dx, dy, c0, c1, scale)))
+                hits[s].append((j, _clip_midpoint(ax, ay, bx, by, lines, scale)))
     return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
 
 
@@ -459,14 +462,9 @@ def path_facts(problem: Problem, path: Sequence[Point], workspace_check: bool) -
                 point = (Fraction(xs[0], scale), Fraction(ys[0], scale))
                 hits[0] = [(o, point) for o in obs_idx.tolist()]
             else:
-                # c0: cross(edge, a - v) for each of the hit polygon's (padded) edges; c1:
-                # cross(edge, b - a), the difference of b's and a's rows (|c1| < 2**63).
-                per_edge = cw[:, :split].reshape(n, obs.n_polygons, k)
-                c0 = per_edge[seg_idx, obs_idx]
-                c1 = per_edge[seg_idx + 1, obs_idx] - c0
-                for s, o, r0, r1 in zip(seg_idx.tolist(), obs_idx.tolist(), c0.tolist(),
-                                        c1.tolist(), strict=True):
-                    ax_, ay_ = xs[s], ys[s]
-                    hits[s].append((o, _clip_midpoint(ax_, ay_, xs[s + 1] - ax_,
-                                                      ys[s + 1] - ay_, r0, r1, scale)))
+                # The witness from the hit obstacle's (unpadded) edge lines, as Python integers.
+                obstacle_lines = cp.lines(scale)[0]
+                for s, o in zip(seg_idx.tolist(), obs_idx.tolist(), strict=True):
+                    hits[s].append((o, _clip_midpoint(xs[s], ys[s], xs[s + 1], ys[s + 1],
+                                                      obstacle_lines[o][4], scale)))
     return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)

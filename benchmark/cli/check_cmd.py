@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Iterator
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
 import click
 
 from benchmark.checker import check_path, parse_path
 from benchmark.checker.verdict import Verdict
 from benchmark.cli.options import engine_option, json_option, no_workspace_option
-from benchmark.errors import BadInputError, HintbenchError
-from benchmark.geometry.numbers import NumberError, format_exact, loads_path_numbers
-from benchmark.limits import MAX_PATHS_LINE_BYTES
+from benchmark.errors import BadInputError
+from benchmark.geometry.numbers import format_exact
 from benchmark.problems.suites import resolve_problem
 from benchmark.text import clip
 
@@ -43,104 +41,10 @@ def _open_batch(paths_file: str) -> BinaryIO:
     if paths_file == "-":
         return sys.stdin.buffer
     try:
-        return open(paths_file, "rb")  # noqa: SIM115 - closed by _batch
+        return open(paths_file, "rb")  # noqa: SIM115 - closed by run_batch
     except OSError as exc:
         raise BadInputError(f"cannot read --paths-file {clip(paths_file)}: {exc.strerror}") \
             from None
-
-
-def _lines(fh: BinaryIO) -> Iterator[tuple[int, bytes | None, int]]:
-    """(line number, the line or None when it is over MAX_PATHS_LINE_BYTES, its length): a
-    long line is skipped in chunks, never held whole (parsing costs ~35x a line's size)."""
-    lineno = 0
-    while True:
-        raw = fh.readline(MAX_PATHS_LINE_BYTES + 1)
-        if not raw:
-            return
-        lineno += 1
-        if len(raw) <= MAX_PATHS_LINE_BYTES or raw.endswith(b"\n"):
-            yield lineno, raw, len(raw)
-            continue
-        length = len(raw)
-        while not raw.endswith(b"\n"):
-            raw = fh.readline(1 << 20)
-            if not raw:
-                break
-            length += len(raw)
-        yield lineno, None, length
-
-
-def _problem_of(line: str) -> Any:
-    """The line's "problem", read without its numbers, for the error line of a line whose
-    numbers are refused."""
-    try:
-        item = json.loads(line, parse_float=str, parse_int=str, parse_constant=str)
-    except (ValueError, RecursionError):
-        return None
-    ref = item.get("problem") if isinstance(item, dict) else None
-    return ref if isinstance(ref, str) else None
-
-
-def _batch(fh: BinaryIO, engine: str, workspace_check: bool, *, interactive: bool) -> None:
-    """One JSON line out per line in. Reading stdin (`interactive`), each line is flushed as it
-    is answered, for a caller that waits for it; reading a file, output is buffered (flushing
-    every line cost more than checking it) and flushed every 256 lines and at the end."""
-    cache: dict[str, Any] = {}
-    out_stream = sys.stdout  # (click.get_text_stream is deprecated in click 8.2)
-    written = 0
-
-    def emit(out: dict[str, Any]) -> None:
-        nonlocal written
-        out_stream.write(json.dumps(out, sort_keys=True) + "\n")
-        written += 1
-        if interactive or written % 256 == 0:
-            out_stream.flush()
-
-    try:
-        _batch_lines(fh, engine, workspace_check, cache, emit)
-    finally:
-        out_stream.flush()
-
-
-def _batch_lines(fh: BinaryIO, engine: str, workspace_check: bool, cache: dict[str, Any],
-                 emit: Any) -> None:
-    with fh:
-        for lineno, raw, length in _lines(fh):
-            out: dict[str, Any]
-            if raw is None:
-                out = {"problem": None, "line": lineno,
-                       "error": f"the line is {length:,} bytes; at most "
-                                f"{MAX_PATHS_LINE_BYTES:,} are read"}
-                emit(out)
-                continue
-            if not raw.strip():
-                continue  # blank lines are skipped, so files may end with one
-            problem_ref: Any = None
-            line = ""
-            try:
-                try:
-                    line = raw.decode("utf-8")
-                except UnicodeDecodeError:
-                    raise BadInputError("the line is not valid UTF-8") from None
-                try:
-                    item = loads_path_numbers(line)
-                except NumberError:
-                    problem_ref = _problem_of(line)
-                    raise
-                if not isinstance(item, dict) or "problem" not in item or "path" not in item:
-                    raise BadInputError('each line is {"problem": ID-or-file, "path": [[x, y], ...]}')
-                problem_ref = item["problem"]
-                if not isinstance(problem_ref, str):
-                    raise BadInputError("problem must be an id or a .json file path")
-                if problem_ref not in cache:
-                    cache[problem_ref] = resolve_problem(problem_ref)
-                problem = cache[problem_ref]
-                verdict = check_path(problem, parse_path(item["path"]), engine=engine,
-                                     workspace_check=workspace_check)
-                out = {"problem": problem_ref, "engine": engine, **verdict.to_json()}
-            except (HintbenchError, NumberError, ValueError) as exc:
-                out = {"problem": problem_ref, "line": lineno, "error": str(exc)}
-            emit(out)
 
 
 @click.command()
@@ -150,8 +54,10 @@ def _batch_lines(fh: BinaryIO, engine: str, workspace_check: bool, cache: dict[s
 @engine_option
 @no_workspace_option
 @json_option
+@click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
+              help="Batch mode on a file: this process and N-1 workers check its lines.")
 def check(problem: str | None, path_text: str | None, paths_file: str | None, engine: str,
-          no_workspace: bool, as_json: bool) -> None:
+          no_workspace: bool, as_json: bool, jobs: int) -> None:
     """Check a path against a problem and print the verdict.
 
     PROBLEM is a shipped id or a problem file ending in .json. Exits 0 whenever the check ran,
@@ -172,7 +78,14 @@ def check(problem: str | None, path_text: str | None, paths_file: str | None, en
         if not as_json:
             fh.close()
             raise BadInputError("batch mode prints JSON lines; add --json")
-        _batch(fh, engine, workspace_check, interactive=paths_file == "-")
+        if jobs > 1 and paths_file == "-":
+            fh.close()
+            raise BadInputError("--jobs needs a file: lines from stdin are answered one at a "
+                                "time, as they arrive")
+        from benchmark.cli.check_batch import run_batch
+
+        run_batch(fh, engine, workspace_check, interactive=paths_file == "-", jobs=jobs,
+                  log=lambda m: click.echo(m, err=True))
         return
     if problem is None or path_text is None:
         raise BadInputError("give PROBLEM and --path '[[x, y], ...]' (or --paths-file F --json)")

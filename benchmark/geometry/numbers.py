@@ -7,6 +7,7 @@ written as the shortest exact decimal, without an exponent, with `-0` written as
 from __future__ import annotations
 
 import json
+import math
 from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 from typing import Any
@@ -33,6 +34,44 @@ _MAX_LITERAL_CHARS = MAX_LITERAL_CHARS
 # |n/d| > MAX_ABS_COORDINATE exactly when |n| > _MAX_ABS * d (d > 0; the limit is an integer).
 _MAX_ABS = MAX_ABS_COORDINATE.numerator
 assert MAX_ABS_COORDINATE.denominator == 1
+
+
+def _fraction_of_lowest_terms(num: int, den: int) -> Fraction:
+    """Fraction(num, den) for ints num and den > 0, without Fraction's own constructor, which
+    dispatches on its arguments' types first: this takes half its time, and the checker builds
+    two for every collision witness. The result is the same normalised Fraction (checked once
+    below, and by tests/test_geometry.py against Fraction's constructor)."""
+    if den <= 0:
+        raise ValueError(f"fraction_of needs a positive denominator, not {den}")
+    g = math.gcd(num, den)
+    value: Any = _new_object(Fraction)  # its two slots set directly, as Fraction does
+    value._numerator = num // g
+    value._denominator = den // g
+    return value  # type: ignore[no-any-return]
+
+
+_new_object = object.__new__
+
+
+def _fraction_of_checked() -> Any:
+    """`_fraction_of_lowest_terms` when this Python's Fraction is built that way (its two slots
+    are `_numerator` and `_denominator`, as in 3.11-3.14), else Fraction's constructor.
+
+    Run once, at import, so no mutant of it could ever run (mutmut forks each mutant from a
+    process that imported the unmutated module): its lines are not mutated. A test requires
+    the shortcut on this Python, and tests/test_checker_edges.py compares it with Fraction."""
+    try:  # pragma: no mutate
+        probe = _fraction_of_lowest_terms(-6, 4)  # pragma: no mutate
+    except (AttributeError, TypeError):  # pragma: no mutate
+        return Fraction  # pragma: no mutate
+    reference = Fraction(-3, 2)  # pragma: no mutate
+    if probe == reference and hash(probe) == hash(reference) and str(probe) == "-3/2":  # pragma: no mutate
+        return _fraction_of_lowest_terms  # pragma: no mutate
+    return Fraction  # pragma: no mutate
+
+
+# fraction_of(num, den) == Fraction(num, den) for ints num and den > 0.
+fraction_of: Any = _fraction_of_checked()
 
 
 class NumberError(ValueError):
@@ -82,22 +121,50 @@ def _path_number(value: Decimal | int) -> Any:
         return value  # left for the reader that refuses it, which names it as it always did
 
 
-def _remembered(text: str, parse: Any) -> Any:
+def _remembered(text: str, read: Any) -> Any:
     hit = _PATH_NUMBERS.get(text)
     if hit is None:
-        hit = _path_number(parse(text))
+        hit = read(text)
         if len(_PATH_NUMBERS) >= _MAX_PATH_NUMBERS:
             _PATH_NUMBERS.clear()
         _PATH_NUMBERS[text] = hit
     return hit
 
 
+def _read_path_float(text: str) -> Any:
+    plain = _plain_decimal(text)
+    return plain if plain is not None else _path_number(_parse_float(text))
+
+
+def _read_path_int(text: str) -> Any:
+    return _path_number(_parse_int(text))
+
+
 def _path_float(text: str) -> Any:
-    return _remembered(text, _parse_float)
+    return _remembered(text, _read_path_float)
 
 
 def _path_int(text: str) -> Any:
-    return _remembered(text, _parse_int)
+    return _remembered(text, _read_path_int)
+
+
+def _plain_decimal(text: str) -> Fraction | None:
+    """The Fraction of a JSON number literal with a fraction part and no exponent ("-12.50")
+    whose digits, places and size are all well within the limits on paths, read straight from
+    its digits; None for any other literal, which takes the Decimal route and its messages.
+
+    JSON's scanner only calls this with a valid literal (`-?(0|[1-9][0-9]*)(.[0-9]+)?...`),
+    and the result equals that route's (tests/test_geometry.py compares them on any literal).
+    """
+    if len(text) > MAX_SIGNIFICANT_DIGITS or "e" in text or "E" in text:
+        return None
+    whole, _, places = text.partition(".")
+    places = places.rstrip("0")
+    num = int(whole + places)  # at most 20 characters: at most 20 significant digits
+    den = 10 ** len(places)
+    if -_MAX_ABS * den <= num <= _MAX_ABS * den:
+        return fraction_of(num, den)
+    return None
 
 
 def loads_path_numbers(text: str) -> Any:
@@ -193,9 +260,9 @@ def _decimal_shape(value: Decimal) -> tuple[int, int]:
 def is_terminating(value: Fraction) -> bool:
     """True when the fraction has a finite decimal expansion (denominator 2^a * 5^b)."""
     d = value.denominator
-    for p in (2, 5):
-        while d % p == 0:
-            d //= p
+    d >>= (d & -d).bit_length() - 1  # every factor 2 at once: d & -d is its largest power of 2
+    while d % 5 == 0:
+        d //= 5
     return d == 1
 
 

@@ -1,0 +1,256 @@
+"""`hintbench check --paths-file F --json`: one JSON verdict line out per path line in.
+
+Lines are answered in chunks of `CHUNK_LINES`. With `jobs` > 1 and a file of at least
+`PARALLEL_MIN_BYTES`, `jobs - 1` worker processes answer chunks while this process answers
+others; each chunk's answers are written in input order, once
+every chunk before it is written, so the output is the same bytes whichever process answered
+(tested). Reading stdin, every line is answered and flushed as it arrives, for a caller that
+waits for it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from collections.abc import Callable, Iterator
+from typing import Any, BinaryIO, TextIO
+
+from benchmark.checker import check_path, parse_path
+from benchmark.checker.verdict import Verdict
+from benchmark.errors import BadInputError, HintbenchError
+from benchmark.geometry.numbers import NumberError, format_exact, loads_path_numbers
+from benchmark.limits import MAX_PATHS_LINE_BYTES
+from benchmark.problems.suites import resolve_problem
+
+Line = tuple[int, bytes | None, int]  # (line number, the line or None when too long, length)
+Chunk = tuple[int, list[Line]]  # (its place in the input, from 0; its lines)
+
+CHUNK_LINES = 256
+# Below this size a file is answered here alone: starting the workers (a fork server importing
+# the checker, ~0.3 s of the other core) would cost more than they save.
+PARALLEL_MIN_BYTES = 256 * 1024
+_MODULES = ("benchmark.cli.check_batch",)
+
+
+def read_lines(fh: BinaryIO) -> Iterator[Line]:
+    """(line number, the line or None when it is over MAX_PATHS_LINE_BYTES, its length): a
+    long line is skipped in chunks, never held whole (parsing costs ~35x a line's size)."""
+    lineno = 0
+    while True:
+        raw = fh.readline(MAX_PATHS_LINE_BYTES + 1)
+        if not raw:
+            return
+        lineno += 1
+        if len(raw) <= MAX_PATHS_LINE_BYTES or raw.endswith(b"\n"):
+            yield lineno, raw, len(raw)
+            continue
+        length = len(raw)
+        while not raw.endswith(b"\n"):
+            raw = fh.readline(1 << 20)
+            if not raw:
+                break
+            length += len(raw)
+        yield lineno, None, length
+
+
+def _problem_of(line: str) -> Any:
+    """The line's "problem", read without its numbers, for the error line of a line whose
+    numbers are refused."""
+    try:
+        item = json.loads(line, parse_float=str, parse_int=str, parse_constant=str)
+    except (ValueError, RecursionError):
+        return None
+    ref = item.get("problem") if isinstance(item, dict) else None
+    return ref if isinstance(ref, str) else None
+
+
+def answer(line: Line, engine: str, workspace_check: bool, problems: dict[str, Any]
+           ) -> str | None:
+    """The JSON output line (no newline) for one input line, None for a blank one. `problems`
+    remembers each problem reference's problem (or the error resolving it gave)."""
+    lineno, raw, length = line
+    out: dict[str, Any]
+    if raw is None:
+        out = {"problem": None, "line": lineno,
+               "error": f"the line is {length:,} bytes; at most {MAX_PATHS_LINE_BYTES:,} are read"}
+        return json.dumps(out, sort_keys=True)
+    if not raw.strip():
+        return None  # blank lines are skipped, so files may end with one
+    problem_ref: Any = None
+    try:
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise BadInputError("the line is not valid UTF-8") from None
+        try:
+            item = loads_path_numbers(text)
+        except NumberError:
+            problem_ref = _problem_of(text)
+            raise
+        if not isinstance(item, dict) or "problem" not in item or "path" not in item:
+            raise BadInputError('each line is {"problem": ID-or-file, "path": [[x, y], ...]}')
+        problem_ref = item["problem"]
+        if not isinstance(problem_ref, str):
+            raise BadInputError("problem must be an id or a .json file path")
+        if problem_ref not in problems:
+            problems[problem_ref] = resolve_problem(problem_ref)
+        verdict = check_path(problems[problem_ref], parse_path(item["path"]), engine=engine,
+                             workspace_check=workspace_check)
+        return verdict_line(problem_ref, engine, verdict)
+    except (HintbenchError, NumberError, ValueError) as exc:
+        out = {"problem": problem_ref, "line": lineno, "error": str(exc)}
+    return json.dumps(out, sort_keys=True)
+
+
+def verdict_line(problem_ref: str, engine: str, verdict: Verdict) -> str:
+    """`json.dumps({"problem": problem_ref, "engine": engine, **verdict.to_json()},
+    sort_keys=True)`, written directly: building the dictionaries and encoding them cost more
+    than the check of a short path. The same text for every verdict (tests/test_check_batch.py
+    compares them); the exact numbers' text (digits, "-", "." and "/") needs no escaping."""
+    fmt = format_exact
+    collisions = ", ".join(
+        '{"hits": [' + ", ".join(
+            f'{{"obstacle": {h.obstacle}, "witness": ["{fmt(h.witness[0])}", '
+            f'"{fmt(h.witness[1])}"]}}' for h in c.hits) + f'], "segment": {c.segment}}}'
+        for c in verdict.collisions)
+    prefix = ", ".join(f'["{fmt(x)}", "{fmt(y)}"]' for x, y in verdict.prefix)
+    first = "null" if verdict.first_collision is None else str(verdict.first_collision)
+    outside = ", ".join(map(str, verdict.outside_workspace))
+    return (f'{{"collisions": [{collisions}], "ends_in_goal": {_BOOL[verdict.ends_in_goal]}, '
+            f'"engine": {json.dumps(engine)}, "first_collision": {first}, '
+            f'"n_segments": {verdict.n_segments}, "outside_workspace": [{outside}], '
+            f'"prefix": [{prefix}], "problem": {json.dumps(problem_ref)}, '
+            f'"starts_in_init": {_BOOL[verdict.starts_in_init]}, '
+            f'"valid": {_BOOL[verdict.valid]}, '
+            f'"workspace_check": {_BOOL[verdict.workspace_check]}}}')
+
+
+_BOOL = {True: "true", False: "false"}
+
+
+def answer_chunk(lines: list[Line], engine: str, workspace_check: bool,
+                 problems: dict[str, Any]) -> str:
+    """The output of a chunk's lines: one line each, blank ones left out."""
+    answers = [answer(line, engine, workspace_check, problems) for line in lines]
+    return "".join(a + "\n" for a in answers if a is not None)
+
+
+def _chunked(lines: Iterator[Line]) -> Callable[[], Chunk | None]:
+    """A source of the input's chunks, in order, then None."""
+    place = 0
+
+    def next_chunk() -> Chunk | None:
+        nonlocal place
+        chunk = [line for _, line in zip(range(CHUNK_LINES), lines, strict=False)]
+        if not chunk:
+            return None
+        place += 1
+        return place - 1, chunk
+
+    return next_chunk
+
+
+def run_batch(fh: BinaryIO, engine: str, workspace_check: bool, *, interactive: bool,
+              jobs: int = 1, out: TextIO | None = None,
+              log: Callable[[str], None] = lambda _m: None) -> None:
+    """Answer every line of `fh` on `out` (default stdout), in order. Interactive (stdin):
+    each line is flushed as it is answered. Otherwise output is written a chunk at a time
+    (flushing every line cost more than checking it), by this process and `jobs - 1` workers
+    when the file is large enough."""
+    out = out if out is not None else sys.stdout  # (click.get_text_stream is deprecated)
+    problems: dict[str, Any] = {}
+    with fh:
+        try:
+            if interactive:
+                for line in read_lines(fh):
+                    text = answer(line, engine, workspace_check, problems)
+                    if text is not None:
+                        out.write(text + "\n")
+                        out.flush()
+                return
+            source = _chunked(read_lines(fh))
+            if jobs > 1 and _size(fh) >= PARALLEL_MIN_BYTES:
+                _shared(source, jobs - 1, engine, workspace_check, problems, out, log)
+                return
+            while (chunk := source()) is not None:
+                out.write(answer_chunk(chunk[1], engine, workspace_check, problems))
+                out.flush()
+        finally:
+            out.flush()
+
+
+def _size(fh: BinaryIO) -> int:
+    try:
+        return os.fstat(fh.fileno()).st_size
+    except (OSError, ValueError, AttributeError):
+        return 0
+
+
+def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
+            workspace_check: bool, problems: dict[str, Any], out: TextIO,
+            log: Callable[[str], None]) -> None:
+    """Answer the chunks here and in `workers` workers (two chunks each at a time), writing
+    each chunk's answers once every chunk before it is written."""
+    from concurrent.futures import FIRST_COMPLETED, Future, wait
+
+    from benchmark.recording import forking_pool
+
+    def here(chunk: Chunk) -> str:
+        return answer_chunk(chunk[1], engine, workspace_check, problems)
+
+    in_flight: dict[int, tuple[Chunk, Future[str]]] = {}
+    ready: dict[int, str] = {}
+    written = 0
+    exhausted = pool_broken = False
+
+    def collect(place: int) -> None:
+        chunk, future = in_flight.pop(place)
+        try:
+            ready[place] = future.result()
+        except Exception as exc:  # noqa: BLE001 - the chunk is answered here instead
+            log(f"a check worker failed ({type(exc).__name__}: {exc}); its lines are checked "
+                "here")
+            ready[place] = here(chunk)
+
+    with forking_pool(workers, _MODULES, _init_worker, (engine, workspace_check)) as pool:
+        while True:
+            while not (exhausted or pool_broken) and len(in_flight) < 2 * workers:
+                chunk = source()
+                if chunk is None:
+                    exhausted = True
+                    break
+                try:
+                    in_flight[chunk[0]] = (chunk, pool.submit(_worker_chunk, chunk))
+                except Exception as exc:  # noqa: BLE001 - a broken pool: the rest is done here
+                    log(f"the check workers stopped ({type(exc).__name__}: {exc}); the rest "
+                        "is checked here")
+                    pool_broken = True
+                    ready[chunk[0]] = here(chunk)
+            for place in [p for p, (_c, f) in in_flight.items() if f.done()]:
+                collect(place)
+            while written in ready:
+                out.write(ready.pop(written))
+                out.flush()
+                written += 1
+            if exhausted and not in_flight and not ready:
+                return
+            chunk = None if exhausted else source()
+            if chunk is not None:  # the workers are busy: answer the next chunk here
+                ready[chunk[0]] = here(chunk)
+                continue
+            exhausted = True
+            if in_flight:  # nothing left to take: wait for a worker
+                wait([f for _c, f in in_flight.values()], return_when=FIRST_COMPLETED)
+
+
+_state: dict[str, Any] = {}
+
+
+def _init_worker(engine: str, workspace_check: bool) -> None:
+    _state.update(engine=engine, workspace_check=workspace_check, problems={})
+
+
+def _worker_chunk(chunk: Chunk) -> str:
+    """In a worker: the chunk's output."""
+    return answer_chunk(chunk[1], _state["engine"], _state["workspace_check"], _state["problems"])
