@@ -428,9 +428,17 @@ def test_a_plain_literal_read_from_its_digits_is_what_decimal_reads(text):
 @pytest.mark.parametrize("text, value", [
     ("4.5", F(9, 2)), ("-0.25", F(-1, 4)), ("2.50", F(5, 2)), ("-0.0", F(0)), ("1000000.0", F(10**6)),
     ("-1000000.000", F(-10**6)), ("0.123456789012345678", F(123456789012345678, 10**18)),  # 20 characters
+    ("-999999.5", F(-1999999, 2)), ("999999.50", F(1999999, 2)),
 ])
-def test_plain_literals_within_the_limits_take_the_fast_route(text, value):
+def test_plain_literals_within_the_limits_take_the_fast_route(text, value, monkeypatch):
     assert numbers._plain_decimal(text) == value
+
+    def no_decimal(_text):  # type: ignore[no-untyped-def]
+        raise AssertionError("a plain literal went through Decimal")
+
+    monkeypatch.setattr(numbers, "_parse_float", no_decimal)
+    numbers._PATH_NUMBERS.clear()
+    assert numbers.loads_path_numbers(f"[{text}]") == [value]
 
 
 @pytest.mark.parametrize("text", [

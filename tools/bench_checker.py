@@ -51,7 +51,13 @@ from random import Random
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchtargets import OthersLoad, Target, print_targets, use_root  # noqa: E402
+from benchtargets import (  # noqa: E402
+    OthersLoad,
+    Target,
+    parallel_efficiency,
+    print_targets,
+    use_root,
+)
 
 # `--root DIR` measures another checkout with this same workload (see tools/benchtargets.py).
 ROOT = use_root(sys.argv)
@@ -713,9 +719,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     rate2, load2 = batch[2]
     figures["batch_lines_per_s"], figures["batch_others_load"] = rate1, load1
     figures["batch_jobs2_lines_per_s"], figures["batch_jobs2_others_load"] = rate2, load2
+    machine = parallel_efficiency()
+    figures["machine_parallel_efficiency"] = machine
     say(f"batch check: {opt(rate1, ',.0f')} lines/s with --jobs 1, {opt(rate2, ',.0f')} with "
         f"--jobs 2" + (f" ({rate2 / rate1:.2f}x)" if rate1 and rate2 else
-                       " (this checkout's check has no --jobs)"))
+                       " (this checkout's check has no --jobs)")
+        + f"; two busy processes here each run at {machine:.0%} of one alone")
     # The target is the faster setting: --jobs 2 where the checkout has it (2 cores here).
     rate, load_batch = max(((r, ld) for r, ld in batch.values() if r is not None),
                            key=lambda x: x[0])

@@ -20,7 +20,8 @@ Measured:
 * repository size and bytes per exchange.
 
 Targets: all shipped runs verified in <= 30 s with --jobs 2; --jobs 2 >= 1.6x faster than
---jobs 1 at <= 1.15x its CPU; per-run fixed cost <= 0.2 s; SDK + playback <= 0.5 ms per
+--jobs 1 at <= 1.15x its CPU (printed beside what this machine's two CPUs allow: see
+benchtargets.parallel_efficiency); per-run fixed cost <= 0.2 s; SDK + playback <= 0.5 ms per
 exchange; the shipped runs <= 25 MB.
 """
 
@@ -35,9 +36,17 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchtargets import HERE, OthersLoad, Target, print_targets, use_root  # noqa: E402
+from benchtargets import (  # noqa: E402
+    HERE,
+    OthersLoad,
+    Target,
+    parallel_efficiency,
+    print_targets,
+    use_root,
+)
 
 REAL_MODEL_PREFIX = "smollm2"
 
@@ -119,11 +128,12 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
                      "outside_episodes_s": total - spent["episodes"],
                      "exchanges": exchanges_of(folder)})
     rechecks = []
+    recheck_transcribed: Any
     try:
         from benchmark.site.collect import recheck_transcribed
     except ImportError:  # a checkout from before transcribed runs
         recheck_transcribed = None
-    for folder in transcribed if recheck_transcribed else []:
+    for folder in transcribed if recheck_transcribed is not None else []:
         doc = json.loads((folder / "run.json").read_text())
         t0 = time.perf_counter()
         failure = recheck_transcribed(folder, doc)
@@ -164,6 +174,8 @@ def main(argv: list[str]) -> int:
     exchanges = {f.name: exchanges_of(f) for f in folders}
     total_ex = sum(exchanges.values())
     names = [str(f) for f in folders]
+    with OthersLoad() as quiet_machine:
+        machine = parallel_efficiency()
     wall1, cpu1, load1 = timed_command(root, ["verify", *names, "--jobs", "1"])
     walln, cpun, loadn = timed_command(root, ["verify", *names, "--jobs", str(args.jobs)])
 
@@ -198,6 +210,8 @@ def main(argv: list[str]) -> int:
                                          "baselines": per_ex(base, "model_s")},
         "total_ms_per_exchange": {"real_model": per_ex(real, "s"), "baselines": per_ex(base, "s")},
         "transcribed_rechecks": measured["rechecks"],
+        "machine_parallel_efficiency": machine,
+        "machine_parallel_efficiency_others_load": quiet_machine.value,
     }
     targets = [
         Target(f"verify all {len(folders)} runs, --jobs {args.jobs} (wall)", walln, 30.0, "s",
@@ -226,6 +240,9 @@ def main(argv: list[str]) -> int:
     print(f"\nverify --jobs 1: {wall1:.1f} s wall, {cpu1:.1f} s CPU (others' load {load1:.2f})")
     print(f"verify --jobs {args.jobs}: {walln:.1f} s wall, {cpun:.1f} s CPU "
           f"(others' load {loadn:.2f})")
+    print(f"this machine: two busy processes each run at {machine:.0%} of one alone, so two "
+          f"workers can be at most {2 * machine:.2f}x faster than one, at >= {1 / machine:.2f}x "
+          f"its CPU (others' load {quiet_machine.value:.2f})")
     print(f"replay cost: {fixed:.3f} s per run + {1000 * per_exchange:.2f} s per 1,000 exchanges "
           f"(one worker, in process)")
     outside = sorted(r["outside_episodes_s"] for r in runs)

@@ -32,6 +32,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchtargets import HERE, OthersLoad, Target, print_targets, use_root  # noqa: E402
@@ -53,7 +54,7 @@ def command(args: list[str], cache: str, root: Path = ROOT) -> tuple[float, floa
     return wall, quiet.value
 
 
-def build_options(jobs: int) -> dict[str, int]:
+def build_options(jobs: int) -> dict[str, Any]:
     """As `site build --jobs N` builds: `jobs` for checkouts whose build takes it."""
     import inspect
 

@@ -146,3 +146,59 @@ def print_targets(targets: list[Target], title: str = "targets") -> None:
           "was measured):")
     for t in targets:
         print("  " + t.line())
+
+
+def _spin(n: int) -> float:
+    """CPU seconds of a fixed pure-Python loop (the interpreter work a replay or a check is)."""
+    import time
+
+    t0 = time.process_time()
+    total = 0
+    for i in range(n):
+        total += i * i % 7
+    return time.process_time() - t0 if total >= 0 else 0.0
+
+
+def _timed_spin(n: int, ready: object, go: object, out: object) -> None:
+    """In a child: say ready, wait for the start signal, put the loop's wall time on `out`."""
+    import time
+
+    _spin(n // 20)  # warm
+    ready.put(None)  # type: ignore[attr-defined]
+    go.wait()  # type: ignore[attr-defined]
+    t0 = time.perf_counter()
+    _spin(n)
+    out.put(time.perf_counter() - t0)  # type: ignore[attr-defined]
+
+
+def _spin_in(processes: int, n: int) -> float:
+    """The slowest wall time of `processes` children running the loop at the same moment."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    ready, out, go = ctx.Queue(), ctx.Queue(), ctx.Event()
+    kids = [ctx.Process(target=_timed_spin, args=(n, ready, go, out)) for _ in range(processes)]
+    for kid in kids:
+        kid.start()
+    for _ in kids:
+        ready.get()
+    go.set()
+    times = [out.get() for _ in kids]
+    for kid in kids:
+        kid.join()
+    return max(times)
+
+
+def parallel_efficiency(n: int = 3_000_000, repeats: int = 3) -> float:
+    """How fast each of two busy processes runs, as a fraction of one process alone: the same
+    pure-Python loop timed in one process and then in two at once, the best of `repeats`.
+
+    1.0 is two independent cores. Below that the machine's two CPUs share one core's resources
+    (hyper-threads of one core, or a host that throttles): no `--jobs 2` can then be more than
+    2x this figure faster than `--jobs 1`, and its CPU time grows by 1/this figure. Printed
+    beside the `--jobs` targets so that a shortfall can be read against what the machine
+    allows."""
+    best = 0.0
+    for _ in range(repeats):
+        best = max(best, _spin_in(1, n) / _spin_in(2, n))
+    return best

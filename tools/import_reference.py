@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from decimal import Decimal
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -138,5 +137,4 @@ def write_paper_random(ref: Path, with_difficulty: bool) -> None:
 
 
 if __name__ == "__main__":
-    assert Decimal  # exact literals only
     raise SystemExit(main())

@@ -159,9 +159,8 @@ def _plain_decimal(text: str) -> Fraction | None:
     if len(text) > MAX_SIGNIFICANT_DIGITS or "e" in text or "E" in text:
         return None
     whole, _, places = text.partition(".")
-    places = places.rstrip("0")
     num = int(whole + places)  # at most 20 characters: at most 20 significant digits
-    den = 10 ** len(places)
+    den = 10 ** len(places)  # trailing zeros scale num and den alike: fraction_of reduces
     if -_MAX_ABS * den <= num <= _MAX_ABS * den:
         return fraction_of(num, den)
     return None
