@@ -29,6 +29,7 @@ random problems, output to a file: `--jobs 1` and `--jobs 2` alternate, best of 
 each, and the target takes the faster (a checkout from before `--jobs` gives `--jobs 1` only).
 
     python tools/bench_checker.py [--root DIR] [--quick] ...   (--root: see benchtargets.py)
+    python tools/bench_checker.py --against DIR [--rounds 3]  # this checkout vs DIR, paired
 
 Timings are the best of a few repeats (per case, then the median over cases), with the garbage
 collector off inside timed regions. The machine is small and shared: expect +-30-40% noise.
@@ -222,7 +223,8 @@ def small_cases(rng: Random, n: int) -> list[Case]:
 
 
 def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7, jobs: Sequence[int] = (1, 2),
-                      repeats: int = 2) -> dict[int, tuple[float | None, float]]:
+                      repeats: int = 2, root: Path | None = None
+                      ) -> dict[int, tuple[float | None, float]]:
     """{jobs: (lines/s or None, others' load)} of `hintbench check --paths-file F --json
     --jobs N > file` on n_lines of 10-waypoint paths spread over the shipped handcrafted and
     random problems: the best of `repeats` fresh processes per setting, the settings
@@ -257,8 +259,8 @@ def batch_lines_per_s(n_lines: int = 10_000, seed: int = 7, jobs: Sequence[int] 
                     t0 = time.perf_counter()
                     done = subprocess.run(
                         [sys.executable, "-m", "benchmark", "check", "--paths-file", str(src),
-                         "--json", *extra], stdout=out, stderr=subprocess.PIPE, cwd=ROOT,
-                        env={**os.environ, "PYTHONPATH": str(ROOT)})
+                         "--json", *extra], stdout=out, stderr=subprocess.PIPE,
+                        cwd=root or ROOT, env={**os.environ, "PYTHONPATH": str(root or ROOT)})
                     wall = time.perf_counter() - t0
                 if done.returncode != 0:
                     if b"No such option" not in done.stderr:
@@ -443,6 +445,52 @@ def fmt_rate(x: float | None) -> str:
     return f"{x:.0f}"
 
 
+def fixed_costs(seed: int) -> dict[str, float]:
+    """`--fixed-only`: the two fixed-cost medians (us) on main()'s own cases for this seed."""
+    rng = Random(seed)
+    random_workload(rng, 1000)  # drawn as main() draws, so the cases are the same
+    zigzag_cases(rng, 200, collision_free=True)
+    hit = zigzag_cases(rng, 200, collision_free=False)
+    small = small_cases(rng, 200)
+    warm_exact(small)
+    warm_exact(hit)
+    return {"small_5x3_us": median_us(time_each(check_exact, small, 6)),
+            "colliding_30x20_us": median_us(time_each(check_exact, hit, 6))}
+
+
+def against(other: Path, rounds: int, seed: int) -> int:
+    """`--against DIR`: this checkout and DIR, alternating fresh processes, `rounds` times:
+    the fixed costs and batch check, with the ratio of each round (this / DIR). The host's
+    speed drifts by up to 1.7x within minutes here, so only figures taken side by side compare."""
+    import subprocess
+
+    roots = {"this": ROOT, "against": other.resolve()}
+    rows: dict[str, list[dict[str, float | None]]] = {"this": [], "against": []}
+    script = Path(__file__).resolve()
+    for r in range(rounds):
+        for name in (["this", "against"] if r % 2 == 0 else ["against", "this"]):
+            proc = subprocess.run([sys.executable, str(script), "--root", str(roots[name]),
+                                   "--fixed-only", "--seed", str(seed)],
+                                  capture_output=True, text=True, check=True)
+            row: dict[str, float | None] = json.loads(proc.stdout.strip().splitlines()[-1])
+            batch = batch_lines_per_s(jobs=(1, 2), repeats=1, root=roots[name])
+            row["batch_jobs1"], row["batch_jobs2"] = batch[1][0], batch[2][0]
+            rows[name].append(row)
+            log(f"round {r + 1} {name}: {row}")
+    print(f"this checkout ({ROOT}) against {roots['against']}, {rounds} rounds, fresh processes "
+          "alternating:")
+    for key, unit in (("small_5x3_us", "us"), ("colliding_30x20_us", "us"),
+                      ("batch_jobs1", "lines/s"), ("batch_jobs2", "lines/s")):
+        mine = [row[key] for row in rows["this"]]
+        theirs = [row[key] for row in rows["against"]]
+        ratios = [f"{m / t:.2f}" if m and t else "-" for m, t in zip(mine, theirs, strict=True)]
+        show = [f"{v:,.1f}" if v else "-" for v in mine]
+        show_t = [f"{v:,.1f}" if v else "-" for v in theirs]
+        print(f"  {key:20} this {', '.join(show)} {unit}; against {', '.join(show_t)}; "
+              f"ratio per round {', '.join(ratios)}")
+    return 0
+
+
 def verdict_line(met: bool | None) -> str:
     return {True: "MET", False: "NOT MET", None: "SKIPPED"}[met]
 
@@ -454,7 +502,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--json", nargs="?", const="-", metavar="FILE",
                     help="dump the figures as JSON to FILE (or stdout; the table then goes "
                          "to stderr)")
+    ap.add_argument("--against", type=Path, metavar="DIR",
+                    help="compare the fixed costs and batch check with another checkout, "
+                         "alternating fresh processes (see `against`)")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of --against (default 3)")
+    ap.add_argument("--fixed-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.fixed_only:
+        print(json.dumps(fixed_costs(args.seed)))
+        return 0
+    if args.against is not None:
+        return against(args.against, args.rounds, args.seed)
 
     out = sys.stderr if args.json == "-" else sys.stdout
 

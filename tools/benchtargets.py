@@ -148,22 +148,31 @@ def print_targets(targets: list[Target], title: str = "targets") -> None:
         print("  " + t.line())
 
 
-def _spin(n: int) -> float:
-    """CPU seconds of a fixed pure-Python loop (the interpreter work a replay or a check is)."""
-    import time
+def _spin(n: int) -> None:
+    """A fixed amount of interpreter work like a replay's or a check's: JSON decoded into
+    small objects, Fractions, and the integer loops of the predicates (a loop of integer
+    arithmetic alone hides what two processes share: caches and memory bandwidth)."""
+    import json
+    from fractions import Fraction
 
-    t0 = time.process_time()
-    total = 0
-    for i in range(n):
-        total += i * i % 7
-    return time.process_time() - t0 if total >= 0 else 0.0
+    doc = json.dumps([{"x": i, "y": [i, 2 * i, str(i)], "t": {"p": f"{i}/7"}}
+                      for i in range(200)])
+    total = Fraction(0)
+    for k in range(n):
+        rows = json.loads(doc)
+        for row in rows[:20]:
+            total += Fraction(row["x"], 7 + k % 5)
+        acc = 0
+        for i in range(300):
+            acc += i * i % 7
+    assert total >= 0 and acc >= 0
 
 
 def _timed_spin(n: int, ready: object, go: object, out: object) -> None:
-    """In a child: say ready, wait for the start signal, put the loop's wall time on `out`."""
+    """In a child: say ready, wait for the start signal, put the work's wall time on `out`."""
     import time
 
-    _spin(n // 20)  # warm
+    _spin(max(1, n // 20))  # warm
     ready.put(None)  # type: ignore[attr-defined]
     go.wait()  # type: ignore[attr-defined]
     t0 = time.perf_counter()
@@ -172,7 +181,7 @@ def _timed_spin(n: int, ready: object, go: object, out: object) -> None:
 
 
 def _spin_in(processes: int, n: int) -> float:
-    """The slowest wall time of `processes` children running the loop at the same moment."""
+    """The slowest wall time of `processes` children running `_spin` at the same moment."""
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
@@ -189,16 +198,18 @@ def _spin_in(processes: int, n: int) -> float:
     return max(times)
 
 
-def parallel_efficiency(n: int = 3_000_000, repeats: int = 3) -> float:
+def parallel_efficiency(n: int = 800, repeats: int = 5) -> float:
     """How fast each of two busy processes runs, as a fraction of one process alone: the same
-    pure-Python loop timed in one process and then in two at once, the best of `repeats`.
+    work (`_spin`) timed in one process and in two at once, alternating, the best of `repeats`
+    each.
 
     1.0 is two independent cores. Below that the machine's two CPUs share one core's resources
     (hyper-threads of one core, or a host that throttles): no `--jobs 2` can then be more than
     2x this figure faster than `--jobs 1`, and its CPU time grows by 1/this figure. Printed
     beside the `--jobs` targets so that a shortfall can be read against what the machine
     allows."""
-    best = 0.0
-    for _ in range(repeats):
-        best = max(best, _spin_in(1, n) / _spin_in(2, n))
-    return best
+    alone, pair = [], []
+    for _ in range(repeats):  # alternating, the best of each: the host's speed drifts
+        alone.append(_spin_in(1, n))
+        pair.append(_spin_in(2, n))
+    return min(alone) / min(pair)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import zlib
 from collections.abc import Callable, Iterator
 from typing import Any, BinaryIO, TextIO
 
@@ -27,6 +28,9 @@ Line = tuple[int, bytes | None, int]  # (line number, the line or None when too 
 Chunk = tuple[int, list[Line]]  # (its place in the input, from 0; its lines)
 
 CHUNK_LINES = 256
+# Chunks queued per worker: enough that it never waits while this process answers one of its
+# own (a chunk is ~50 ms here), few enough that the output waits little for the oldest.
+IN_FLIGHT = 3
 # Below this size a file is answered here alone: starting the workers (a fork server importing
 # the checker, ~0.3 s of the other core) would cost more than they save.
 PARALLEL_MIN_BYTES = 256 * 1024
@@ -190,7 +194,7 @@ def _size(fh: BinaryIO) -> int:
 def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
             workspace_check: bool, problems: dict[str, Any], out: TextIO,
             log: Callable[[str], None]) -> None:
-    """Answer the chunks here and in `workers` workers (two chunks each at a time), writing
+    """Answer the chunks here and in `workers` workers (IN_FLIGHT chunks each at a time), writing
     each chunk's answers once every chunk before it is written."""
     from concurrent.futures import FIRST_COMPLETED, Future, wait
 
@@ -199,23 +203,34 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
     def here(chunk: Chunk) -> str:
         return answer_chunk(chunk[1], engine, workspace_check, problems)
 
-    in_flight: dict[int, tuple[Chunk, Future[str]]] = {}
+    in_flight: dict[int, tuple[Chunk, Future[bytes]]] = {}
     ready: dict[int, str] = {}
-    written = 0
     exhausted = pool_broken = False
 
     def collect(place: int) -> None:
         chunk, future = in_flight.pop(place)
         try:
-            ready[place] = future.result()
+            ready[place] = zlib.decompress(future.result()).decode("utf-8")
         except Exception as exc:  # noqa: BLE001 - the chunk is answered here instead
             log(f"a check worker failed ({type(exc).__name__}: {exc}); its lines are checked "
                 "here")
             ready[place] = here(chunk)
 
-    with forking_pool(workers, _MODULES, _init_worker, (engine, workspace_check)) as pool:
+    # The first chunk is answered here before any worker starts: it fills the caches (each
+    # problem resolved and compiled) that a fork then starts with, instead of every worker
+    # filling its own (about 0.3 s for the 110 shipped problems).
+    first = source()
+    if first is None:
+        return
+    out.write(here(first))
+    out.flush()
+    written = 1
+    with forking_pool(workers, _MODULES, _init_worker,
+                      (engine, workspace_check, problems)) as pool:
         while True:
-            while not (exhausted or pool_broken) and len(in_flight) < 2 * workers:
+            for place in [p for p, (_c, f) in in_flight.items() if f.done()]:
+                collect(place)  # first, so that the top-up below refills what they freed
+            while not (exhausted or pool_broken) and len(in_flight) < IN_FLIGHT * workers:
                 chunk = source()
                 if chunk is None:
                     exhausted = True
@@ -227,8 +242,6 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
                         "is checked here")
                     pool_broken = True
                     ready[chunk[0]] = here(chunk)
-            for place in [p for p, (_c, f) in in_flight.items() if f.done()]:
-                collect(place)
             while written in ready:
                 out.write(ready.pop(written))
                 out.flush()
@@ -247,10 +260,16 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
 _state: dict[str, Any] = {}
 
 
-def _init_worker(engine: str, workspace_check: bool) -> None:
-    _state.update(engine=engine, workspace_check=workspace_check, problems={})
+def _init_worker(engine: str, workspace_check: bool, problems: dict[str, Any]) -> None:
+    """A worker's settings, and the problems this process had resolved when it started (a
+    fork shares them; a fork server's worker gets a copy)."""
+    _state.update(engine=engine, workspace_check=workspace_check, problems=dict(problems))
 
 
-def _worker_chunk(chunk: Chunk) -> str:
-    """In a worker: the chunk's output."""
-    return answer_chunk(chunk[1], _state["engine"], _state["workspace_check"], _state["problems"])
+def _worker_chunk(chunk: Chunk) -> bytes:
+    """In a worker: the chunk's output, compressed. Uncompressed (~150 KB) it would not fit the
+    result pipe's buffer (64 KB on Linux), so the worker would wait for this process to read it,
+    and this process reads between its own steps: ~15 ms lost a chunk. zlib at level 1 makes it
+    ~5x smaller in ~1 ms."""
+    text = answer_chunk(chunk[1], _state["engine"], _state["workspace_check"], _state["problems"])
+    return zlib.compress(text.encode("utf-8"), 1)
