@@ -445,49 +445,102 @@ def fmt_rate(x: float | None) -> str:
     return f"{x:.0f}"
 
 
-def fixed_costs(seed: int) -> dict[str, float]:
-    """`--fixed-only`: the two fixed-cost medians (us) on main()'s own cases for this seed."""
+def fixed_cost_cases(seed: int) -> dict[str, list[Case]]:
+    """main()'s 5 x 3 and colliding 30 x 20 cases for this seed, drawn as main() draws them."""
     rng = Random(seed)
-    random_workload(rng, 1000)  # drawn as main() draws, so the cases are the same
+    random_workload(rng, 1000)
     zigzag_cases(rng, 200, collision_free=True)
     hit = zigzag_cases(rng, 200, collision_free=False)
     small = small_cases(rng, 200)
-    warm_exact(small)
-    warm_exact(hit)
-    return {"small_5x3_us": median_us(time_each(check_exact, small, 6)),
-            "colliding_30x20_us": median_us(time_each(check_exact, hit, 6))}
+    return {"small_5x3": small, "colliding_30x20": hit}
+
+
+def serve_cases(seed: int) -> int:
+    """`--serve-cases`: answer "KIND I" lines on stdin with the best of 6 timed checks of that
+    case (microseconds), each case warmed once before its timing."""
+    cases = fixed_cost_cases(seed)
+    for case_list in cases.values():
+        warm_exact(case_list)
+    gc.collect()
+    gc.disable()  # as time_each times, without its collection before every repeat
+    clock = time.perf_counter
+    print("ready", flush=True)
+    for line in sys.stdin:
+        kind, index = line.split()
+        case = cases[kind][int(index)]
+        best = math.inf
+        for _ in range(6):
+            t0 = clock()
+            check_exact(case)
+            best = min(best, clock() - t0)
+        print(f"{best * 1e6:.3f}", flush=True)
+    return 0
 
 
 def against(other: Path, rounds: int, seed: int) -> int:
-    """`--against DIR`: this checkout and DIR, alternating fresh processes, `rounds` times:
-    the fixed costs and batch check, with the ratio of each round (this / DIR). The host's
-    speed drifts by up to 1.7x within minutes here, so only figures taken side by side compare."""
+    """`--against DIR`: this checkout against DIR.
+
+    The fixed costs: one long-lived process per checkout, asked for one case at a time in
+    alternation (this, DIR, DIR, this, ...), so that the host's speed, which drifts by up to
+    1.7x within seconds here, is the same for both sides of every pair; the figure is the
+    median over cases of each side and of the per-case ratio. Batch check: fresh processes,
+    alternating, `rounds` times, with the ratio of each round (this / DIR)."""
     import subprocess
 
     roots = {"this": ROOT, "against": other.resolve()}
-    rows: dict[str, list[dict[str, float | None]]] = {"this": [], "against": []}
     script = Path(__file__).resolve()
+    servers = {name: subprocess.Popen([sys.executable, str(script), "--root", str(root),
+                                       "--serve-cases", "--seed", str(seed)],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+               for name, root in roots.items()}
+    try:
+        for server in servers.values():
+            assert server.stdout is not None and server.stdout.readline().strip() == "ready"
+
+        def ask(name: str, kind: str, i: int) -> float:
+            server = servers[name]
+            assert server.stdin is not None and server.stdout is not None
+            server.stdin.write(f"{kind} {i}\n")
+            server.stdin.flush()
+            return float(server.stdout.readline())
+
+        fixed: dict[str, dict[str, list[float]]] = {}
+        for kind in ("small_5x3", "colliding_30x20"):
+            mine, theirs = [], []
+            for i in range(200):
+                first, second = ("this", "against") if i % 2 == 0 else ("against", "this")
+                got = {first: ask(first, kind, i)}
+                got[second] = ask(second, kind, i)
+                mine.append(got["this"])
+                theirs.append(got["against"])
+            fixed[kind] = {"this": mine, "against": theirs}
+    finally:
+        for server in servers.values():
+            if server.stdin is not None:
+                server.stdin.close()
+            server.wait()
+    batch_rows: dict[str, list[dict[int, float | None]]] = {"this": [], "against": []}
     for r in range(rounds):
         for name in (["this", "against"] if r % 2 == 0 else ["against", "this"]):
-            proc = subprocess.run([sys.executable, str(script), "--root", str(roots[name]),
-                                   "--fixed-only", "--seed", str(seed)],
-                                  capture_output=True, text=True, check=True)
-            row: dict[str, float | None] = json.loads(proc.stdout.strip().splitlines()[-1])
-            batch = batch_lines_per_s(jobs=(1, 2), repeats=1, root=roots[name])
-            row["batch_jobs1"], row["batch_jobs2"] = batch[1][0], batch[2][0]
-            rows[name].append(row)
-            log(f"round {r + 1} {name}: {row}")
-    print(f"this checkout ({ROOT}) against {roots['against']}, {rounds} rounds, fresh processes "
-          "alternating:")
-    for key, unit in (("small_5x3_us", "us"), ("colliding_30x20_us", "us"),
-                      ("batch_jobs1", "lines/s"), ("batch_jobs2", "lines/s")):
-        mine = [row[key] for row in rows["this"]]
-        theirs = [row[key] for row in rows["against"]]
-        ratios = [f"{m / t:.2f}" if m and t else "-" for m, t in zip(mine, theirs, strict=True)]
-        show = [f"{v:,.1f}" if v else "-" for v in mine]
-        show_t = [f"{v:,.1f}" if v else "-" for v in theirs]
-        print(f"  {key:20} this {', '.join(show)} {unit}; against {', '.join(show_t)}; "
-              f"ratio per round {', '.join(ratios)}")
+            rates = batch_lines_per_s(jobs=(1, 2), repeats=1, root=roots[name])
+            batch_rows[name].append({n: rate for n, (rate, _load) in rates.items()})
+            log(f"batch round {r + 1} {name}: {batch_rows[name][-1]}")
+    print(f"this checkout ({ROOT}) against {roots['against']}:")
+    for kind, sides in fixed.items():
+        ratio = statistics.median(m / t for m, t in zip(sides["this"], sides["against"],
+                                                       strict=True))
+        print(f"  {kind:16} median {statistics.median(sides['this']):.1f} us against "
+              f"{statistics.median(sides['against']):.1f} us; median per-case ratio "
+              f"{ratio:.2f} (200 cases, the two asked in turn)")
+    for n in (1, 2):
+        mine_b = [row[n] for row in batch_rows["this"]]
+        theirs_b = [row[n] for row in batch_rows["against"]]
+        ratios = [f"{m / t:.2f}" if m and t else "-" for m, t in zip(mine_b, theirs_b,
+                                                                     strict=True)]
+        show = ", ".join(f"{v:,.0f}" if v else "-" for v in mine_b)
+        show_t = ", ".join(f"{v:,.0f}" if v else "-" for v in theirs_b)
+        print(f"  batch --jobs {n}    this {show} lines/s; against {show_t}; ratio per round "
+              f"{', '.join(ratios)} ({rounds} rounds, fresh processes alternating)")
     return 0
 
 
@@ -503,14 +556,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="dump the figures as JSON to FILE (or stdout; the table then goes "
                          "to stderr)")
     ap.add_argument("--against", type=Path, metavar="DIR",
-                    help="compare the fixed costs and batch check with another checkout, "
-                         "alternating fresh processes (see `against`)")
+                    help="compare the fixed costs (case by case, the two checkouts in turn) "
+                         "and batch check (fresh processes alternating) with another checkout")
     ap.add_argument("--rounds", type=int, default=3, help="rounds of --against (default 3)")
-    ap.add_argument("--fixed-only", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--serve-cases", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    if args.fixed_only:
-        print(json.dumps(fixed_costs(args.seed)))
-        return 0
+    if args.serve_cases:
+        return serve_cases(args.seed)
     if args.against is not None:
         return against(args.against, args.rounds, args.seed)
 

@@ -1,11 +1,11 @@
 """`hintbench check --paths-file F --json`: one JSON verdict line out per path line in.
 
 Lines are answered in chunks of `CHUNK_LINES`. With `jobs` > 1 and a file of at least
-`PARALLEL_MIN_BYTES`, `jobs - 1` worker processes answer chunks while this process answers
-others; each chunk's answers are written in input order, once
-every chunk before it is written, so the output is the same bytes whichever process answered
-(tested). Reading stdin, every line is answered and flushed as it arrives, for a caller that
-waits for it.
+`PARALLEL_MIN_BYTES`, `jobs - 1` worker processes (`recording.forking_pool`: forks of this
+process where that is safe) answer chunks while this process answers others; each chunk's
+answers are written in input order, once every chunk before it is written, so the output is
+the same bytes whichever process answered (tested). Reading stdin, every line is answered and
+flushed as it arrives, for a caller that waits for it.
 """
 
 from __future__ import annotations
@@ -31,8 +31,9 @@ CHUNK_LINES = 256
 # Chunks queued per worker: enough that it never waits while this process answers one of its
 # own (a chunk is ~50 ms here), few enough that the output waits little for the oldest.
 IN_FLIGHT = 3
-# Below this size a file is answered here alone: starting the workers (a fork server importing
-# the checker, ~0.3 s of the other core) would cost more than they save.
+# Below this size (about 1,000 lines of 10 waypoints, 0.2 s of checking) a file is answered
+# here alone: where the workers come from a fork server (it imports the checker: ~0.3 s of the
+# other core), or the first chunk alone is much of the file, they would save little or nothing.
 PARALLEL_MIN_BYTES = 256 * 1024
 _MODULES = ("benchmark.cli.check_batch",)
 
