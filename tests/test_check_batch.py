@@ -199,3 +199,57 @@ def test_a_verdict_line_is_the_json_of_the_verdict(problem, raw, from_start, wor
     expected = json.dumps({"problem": ref, "engine": engine, **verdict.to_json()},
                           sort_keys=True)
     assert check_batch.verdict_line(ref, engine, verdict) == expected
+
+
+def test_a_slow_worker_does_not_make_this_process_hoard_answers(capsys, paths_file,
+                                                                small_chunks, monkeypatch):
+    """While the oldest chunk is with a worker, this process answers at most READY_AHEAD
+    chunks ahead of it and then waits: a stalled worker cannot make it hold the whole file's
+    answers. The output is unchanged."""
+    alone = _by_one(capsys, paths_file)
+    monkeypatch.setattr(check_batch, "READY_AHEAD", 4)
+    held = threading.Event()
+    in_worker = threading.local()
+    answered_while_held: list[int] = []
+    real_answer = check_batch.answer_chunk
+
+    def counting(*args):  # type: ignore[no-untyped-def]
+        if held.is_set() and not getattr(in_worker, "on", False):
+            answered_while_held.append(1)  # answered by this process, not the "worker"
+        return real_answer(*args)
+
+    monkeypatch.setattr(check_batch, "answer_chunk", counting)
+
+    class SlowFirstPool:
+        def __init__(self) -> None:
+            self.n = 0
+
+        def submit(self, fn, *args):
+            self.n += 1
+            future: Future = Future()
+            in_worker.on = True
+            result = fn(*args)
+            in_worker.on = False
+            if self.n == 1:  # the oldest chunk in flight: held for a while
+                held.set()
+
+                def release() -> None:
+                    held.wait()
+                    threading.Event().wait(0.5)
+                    held.clear()
+                    future.set_result(result)
+
+                threading.Thread(target=release, daemon=True).start()
+            else:
+                future.set_result(result)
+            return future
+
+    @contextlib.contextmanager
+    def slow(jobs, modules, setup=None, setup_args=()):
+        setup(*setup_args)
+        yield SlowFirstPool()
+
+    monkeypatch.setattr(recording, "forking_pool", slow)
+    code, out, _ = run(capsys, "check", "--paths-file", str(paths_file), "--json", "--jobs", "2")
+    assert code == 0 and out == alone
+    assert 0 < len(answered_while_held) <= 4

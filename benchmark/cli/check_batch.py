@@ -31,6 +31,8 @@ CHUNK_LINES = 256
 # Chunks queued per worker: enough that it never waits while this process answers one of its
 # own (a chunk is ~50 ms here), few enough that the output waits little for the oldest.
 IN_FLIGHT = 3
+# Answered chunks held here, at most, while the oldest is still with a worker.
+READY_AHEAD = 16
 # Below this size (about 1,000 lines of 10 waypoints, 0.2 s of checking) a file is answered
 # here alone: where the workers come from a fork server (it imports the checker: ~0.3 s of the
 # other core), or the first chunk alone is much of the file, they would save little or nothing.
@@ -249,6 +251,11 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
                 written += 1
             if exhausted and not in_flight and not ready:
                 return
+            if len(ready) >= READY_AHEAD and written in in_flight:
+                # The oldest chunk is still with a worker: wait for it rather than keep more
+                # answers here (the memory a slow worker could make this process hold).
+                wait([in_flight[written][1]])
+                continue
             chunk = None if exhausted else source()
             if chunk is not None:  # the workers are busy: answer the next chunk here
                 ready[chunk[0]] = here(chunk)
