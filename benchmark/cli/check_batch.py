@@ -75,7 +75,8 @@ def _problem_of(line: str) -> Any:
 def answer(line: Line, engine: str, workspace_check: bool, problems: dict[str, Any]
            ) -> str | None:
     """The JSON output line (no newline) for one input line, None for a blank one. `problems`
-    remembers each problem reference's problem (or the error resolving it gave)."""
+    remembers each problem reference's problem once resolved (a reference that fails to
+    resolve is tried again, and fails again, on each of its lines)."""
     lineno, raw, length = line
     out: dict[str, Any]
     if raw is None:
