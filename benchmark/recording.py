@@ -311,17 +311,8 @@ def process_pool(jobs: int, modules: tuple[str, ...], setup: Callable[..., None]
     `_pool_context`), each set up by `setup(*setup_args)` after it starts. Every worker and
     the server are gone when the block ends; after an exception queued work is dropped."""
     ctx, forked_from = _pool_context(modules)
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_pool_worker,
-                               initargs=(os.getpid(), forked_from, setup, setup_args))
-    try:
+    with _pool(jobs, ctx, forked_from, setup, setup_args) as pool:
         yield pool
-    except BaseException:
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    finally:
-        pool.shutdown(wait=True)
-        if forked_from is not None:
-            _stop_fork_server()
 
 
 @contextlib.contextmanager
@@ -342,9 +333,19 @@ def forking_pool(jobs: int, modules: tuple[str, ...], setup: Callable[..., None]
     # With the fork method the pool forks every worker at the first submit, before it starts
     # its own threads (concurrent.futures since Python 3.11), so each fork sees this thread
     # alone.
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork"),
-                               initializer=_init_pool_worker,
-                               initargs=(os.getpid(), None, setup, setup_args))
+    with _pool(jobs, mp.get_context("fork"), None, setup, setup_args) as pool:
+        yield pool
+
+
+@contextlib.contextmanager
+def _pool(jobs: int, ctx: Any, forked_from: tuple[dict[str, str], str] | None,
+          setup: Callable[..., None] | None, setup_args: tuple[Any, ...]
+          ) -> Iterator[ProcessPoolExecutor]:
+    """The pool of `process_pool` and `forking_pool`: `jobs` workers of `ctx`, each set up by
+    `_init_pool_worker`; shut down when the block ends (queued work dropped after an
+    exception), and the fork server stopped when its workers were forked from one."""
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_pool_worker,
+                               initargs=(os.getpid(), forked_from, setup, setup_args))
     try:
         yield pool
     except BaseException:
@@ -352,6 +353,8 @@ def forking_pool(jobs: int, modules: tuple[str, ...], setup: Callable[..., None]
         raise
     finally:
         pool.shutdown(wait=True)
+        if forked_from is not None:
+            _stop_fork_server()
 
 
 def _init_pool_worker(parent_pid: int, forked_from: tuple[dict[str, str], str] | None,
