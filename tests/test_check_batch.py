@@ -8,11 +8,11 @@ import multiprocessing as mp
 import os
 import threading
 from concurrent.futures import Future
-from concurrent.futures.process import BrokenProcessPool
 from fractions import Fraction
 from random import Random
 
 import pytest
+from fake_pools import flaky_pool
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -132,28 +132,7 @@ def test_a_failing_worker_loses_no_line(capsys, paths_file, small_chunks, monkey
     """Every other chunk a worker returns fails, and the 9th submit finds the pool broken: those
     chunks are answered here, the output is unchanged, and the command says so."""
     alone = _by_one(capsys, paths_file)
-
-    class FlakyPool:
-        def __init__(self) -> None:
-            self.n = 0
-
-        def submit(self, fn, *args):
-            self.n += 1
-            if self.n == 9:
-                raise BrokenProcessPool("the pool broke")
-            future: Future = Future()
-            if self.n % 2:
-                future.set_exception(RuntimeError("a worker's chunk failed"))
-            else:
-                future.set_result(fn(*args))
-            return future
-
-    @contextlib.contextmanager
-    def flaky(jobs, modules, setup=None, setup_args=()):
-        setup(*setup_args)  # this process plays the worker
-        yield FlakyPool()
-
-    monkeypatch.setattr(recording, "forking_pool", flaky)
+    monkeypatch.setattr(recording, "forking_pool", flaky_pool(broken_at=9))
     code, out, err = run(capsys, "check", "--paths-file", str(paths_file), "--json",
                          "--jobs", "2")
     assert code == 0 and out == alone

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from fake_pools import flaky_pool
 from site_runs import EVIL, PROBLEMS
 
 from benchmark.errors import BadInputError
@@ -432,34 +433,12 @@ def test_a_chunk_a_worker_fails_is_rendered_here(sources, site, tmp_path, monkey
     """Workers that fail (an exception, a broken pool, a pool that cannot start) lose no page:
     their chunks are rendered in this process, and the folder is the same."""
     import contextlib
-    from concurrent.futures import Future
-    from concurrent.futures.process import BrokenProcessPool
 
     from benchmark import recording
 
     _small_chunks(monkeypatch)
 
-    class FlakyPool:
-        def __init__(self) -> None:
-            self.n = 0
-
-        def submit(self, fn, *args):
-            self.n += 1
-            if self.n == 7:
-                raise BrokenProcessPool("the pool broke")
-            future: Future = Future()
-            if self.n % 2:
-                future.set_exception(RuntimeError("a worker's chunk failed"))
-            else:
-                future.set_result(fn(*args))
-            return future
-
-    @contextlib.contextmanager
-    def flaky(jobs, modules, setup=None, setup_args=()):
-        setup(*setup_args)  # this process plays the worker: its state is set up once
-        yield FlakyPool()
-
-    monkeypatch.setattr(recording, "process_pool", flaky)
+    monkeypatch.setattr(recording, "process_pool", flaky_pool(broken_at=7))
     out = tmp_path / "flaky"
     said: list[str] = []
     build_site(sources, out, jobs=2, log=said.append)
