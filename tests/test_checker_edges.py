@@ -13,9 +13,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_checker_reference import build, check_all
 
-from benchmark.checker import check_path, exact
-from benchmark.checker.path import MAX_WAYPOINTS, PathError, parse_path
+from benchmark.checker import check_parsed_path, check_path, exact
+from benchmark.checker.path import MAX_WAYPOINTS, PathError, parse_path, path_of_loaded
 from benchmark.checker.verdict import without_witnesses
+from benchmark.errors import BadInputError
 from benchmark.geometry import numbers
 from benchmark.geometry.numbers import (
     MAX_INTEGER_DIGITS,
@@ -410,6 +411,81 @@ def test_a_batch_path_reads_as_parse_path_of_loads_exact_reads_it(pairs):
 
     assert outcome(numbers.loads_path_numbers) == outcome(loads_exact)
 
+    def batch_route():  # type: ignore[no-untyped-def]
+        try:
+            return path_of_loaded(numbers.loads_path_numbers(text))
+        except (PathError, NumberError) as exc:
+            return (type(exc).__name__, str(exc))
+
+    assert batch_route() == outcome(loads_exact)
+
+
+_WAYPOINT_TEXT = st.one_of(
+    st.builds(lambda x, y: f"[{x}, {y}]", _LITERAL, _LITERAL),
+    st.sampled_from(['[1.5]', '[1, 2, 3]', '"ab"', '{"a": 1, "b": 2}', '[true, 1]', '[1, null]',
+                     '["1.5", 2]', '[[1, 2], 3]', '[]', 'null', '7', '[1e999, 0]', '[-0, 0.0]']))
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.one_of(st.lists(_WAYPOINT_TEXT, max_size=5).map(lambda ws: "[" + ", ".join(ws) + "]"),
+                 st.sampled_from(['{"x": [1, 2]}', '"[[1, 2]]"', '5', 'null', '[]'])))
+def test_the_batch_path_reader_takes_and_refuses_what_parse_path_does(text):
+    """path_of_loaded takes a list of [x, y] lists of Fractions as it is and hands anything
+    else to parse_path: the same points, or the same error and message, for any shape."""
+    def outcome(read):  # type: ignore[no-untyped-def]
+        try:
+            return read()
+        except (PathError, NumberError) as exc:
+            return (type(exc).__name__, str(exc))
+
+    assert (outcome(lambda: path_of_loaded(numbers.loads_path_numbers(text)))
+            == outcome(lambda: parse_path(loads_exact(text))))
+
+
+def test_a_batch_path_of_fractions_is_taken_without_parse_path(monkeypatch):
+    from benchmark.checker import path as path_module
+
+    def no_parse(*_args, **_kwargs):  # type: ignore[no-untyped-def]
+        raise AssertionError("a path of Fractions went through parse_path")
+
+    monkeypatch.setattr(path_module, "parse_path", no_parse)
+    points = path_of_loaded(numbers.loads_path_numbers("[[0.5, 1], [-2.25, 3.0]]"))
+    assert points == ((F(1, 2), F(1)), (F(-9, 4), F(3)))
+    assert type(points) is tuple and all(type(p) is tuple for p in points)
+    with pytest.raises(AssertionError):  # anything else does
+        path_of_loaded([[F(1), F(2), F(3)]])
+
+
+def test_a_parsed_path_gets_the_verdict_check_path_gives():
+    _, problem = build(SQUARE, GOAL, [[(5, 5), (6, 5), (6, 6)], [(8, 4), (9, 4), (9, 9)]])
+    for text in ("[[0.5, 0.5], [10, 6], [18.5, 18.5]]", "[[0.5, 0.5]]", "[[30, 30], [0.5, 0.5]]"):
+        path = parse_path(text)
+        for workspace in (True, False):
+            ours = check_parsed_path(problem, path, workspace_check=workspace)
+            theirs = check_path(problem, path, workspace_check=workspace)
+            assert ours == theirs and ours.to_json() == theirs.to_json()
+    with pytest.raises(BadInputError, match="unknown engine 'nope'"):
+        check_parsed_path(problem, parse_path("[[0.5, 0.5]]"), engine="nope")
+
+
+def test_an_int_and_a_float_literal_of_one_value_are_remembered_apart():
+    numbers._PATH_NUMBERS.clear()
+    assert numbers.loads_path_numbers("[2, 2.0, 2.50, 2]") == [F(2), F(2), F(5, 2), F(2)]
+    assert set(numbers._PATH_NUMBERS) == {"2", "2.0", "2.50"}
+    numbers._PATH_NUMBERS["2.0"] = "remembered"  # a remembered literal is not read again
+    assert numbers.loads_path_numbers("[2.0]") == ["remembered"]
+    numbers._PATH_NUMBERS.clear()
+
+
+def test_the_remembered_literals_are_cleared_when_the_table_is_full(monkeypatch):
+    numbers._PATH_NUMBERS.clear()
+    monkeypatch.setattr(numbers, "_MAX_PATH_NUMBERS", 3)
+    numbers.loads_path_numbers("[1.5, 2.5, 3.5]")
+    assert len(numbers._PATH_NUMBERS) == 3
+    assert numbers.loads_path_numbers("[4.5]") == [F(9, 2)]
+    assert set(numbers._PATH_NUMBERS) == {"4.5"}
+    numbers._PATH_NUMBERS.clear()
+
 
 @settings(max_examples=500, deadline=None)
 @given(_LITERAL)
@@ -493,3 +569,15 @@ def test_a_triangle_too_thin_for_floats_is_validated_exactly():
     assert thin.area() == F(1, 2 * 10**24)  # |cross| / 2 = 1e6 * 1e-30 / 2
     # Clockwise as given, so reversed.
     assert thin.vertices == ((F(10**36 + 1, 10**30), 10**6), (10**6, 10**6), (0, 0))
+
+
+@pytest.mark.parametrize("text, kind", [
+    ("[[[1.5, 2], 3]]", "a list"), ("[[null, 3]]", "null"), ('[[1, {"a": 1.5}]]', "an object"),
+])
+def test_a_coordinate_that_is_not_a_number_is_named_as_json_names_it(text, kind):
+    """Not as its Python form ("[Decimal('1.5'), 2]", "None"), in either reader."""
+    for load in (loads_exact, numbers.loads_path_numbers):
+        with pytest.raises(PathError) as caught:
+            parse_path(load(text))
+        assert str(caught.value).startswith(f"waypoint 1: a coordinate is {kind}, not a number")
+        assert "Decimal" not in str(caught.value) and "Fraction" not in str(caught.value)

@@ -16,6 +16,12 @@ figures come from one script on one machine:
 
     git worktree add /tmp/before <commit>
     python tools/bench_replay.py --root /tmp/before
+
+Before anything is timed, the measured checkout's `benchmark/` is byte-compiled (its
+`__pycache__`, which git ignores), as a user's first run leaves it. Without that, a machine
+that sets PYTHONDONTWRITEBYTECODE (these do) or a fresh worktree makes every fresh process
+the benchmarks start compile the package's sources again: 40-80 ms a process measured on
+2026-12-15, which a user pays once, not on every command.
 """
 
 from __future__ import annotations
@@ -39,8 +45,17 @@ def use_root(argv: list[str]) -> Path:
         del argv[i:i + 2]
     if not (root / "benchmark" / "__init__.py").is_file():
         raise SystemExit(f"--root {root}: not a hintbench checkout (no benchmark/__init__.py)")
+    compile_sources(root)
     sys.path.insert(0, str(root))
     return root
+
+
+def compile_sources(root: Path) -> None:
+    """Byte-compile `root`'s package where its bytecode is missing or stale (see above)."""
+    import compileall
+
+    if not compileall.compile_dir(str(root / "benchmark"), quiet=1):
+        raise SystemExit(f"{root}: the package's sources do not compile")
 
 
 def load() -> float:

@@ -7,11 +7,17 @@ with workspace containment on (the default), every waypoint lies in the workspac
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 
-from benchmark.checker.path import parse_path
-from benchmark.checker.verdict import Hit, SegmentCollision, Verdict, assemble_verdict
+from benchmark.checker.path import parse_path, path_of_loaded
+from benchmark.checker.verdict import (
+    Hit,
+    PathFacts,
+    SegmentCollision,
+    Verdict,
+    assemble_verdict,
+)
 from benchmark.errors import BadInputError
 from benchmark.geometry.polygon import Point
 from benchmark.limits import MAX_Z3_PAIRS
@@ -39,19 +45,48 @@ def check_path(
                                                 or not isinstance(c, Fraction | int)):
                 raise BadInputError("waypoints must be exact numbers (Fraction or int); read "
                                     "input with parse_path, never through binary floats")
-    if engine == "exact":
-        from benchmark.checker.exact import path_facts
-    elif engine == "z3":
+    return check_parsed_path(problem, path, engine=engine, workspace_check=workspace_check)
+
+
+def check_parsed_path(
+    problem: Problem,
+    path: Sequence[Point],
+    *,
+    engine: str = "exact",
+    workspace_check: bool = True,
+) -> Verdict:
+    """`check_path` for a path that `parse_path` (or `path_of_loaded`) returned: one or more
+    waypoints whose coordinates are all Fractions. The same verdict, without testing every
+    coordinate's type again (a tenth of a short path's check)."""
+    if engine == "z3":
         pairs = max(1, len(path) - 1) * len(problem.obstacles)
         if pairs > MAX_Z3_PAIRS:  # ~0.6 ms a pair: bound the time a path can take
             raise BadInputError(f"the z3 engine checks at most {MAX_Z3_PAIRS:,} segment-obstacle "
                                 f"pairs and this path has {pairs:,}; use --engine exact (the "
                                 "same verdicts, much faster)")
-        from benchmark.checker.z3_engine import path_facts  # type: ignore[no-redef]
-    else:
-        raise BadInputError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
-    facts = path_facts(problem, path, workspace_check)
+    facts = _path_facts(engine)(problem, path, workspace_check)
     return assemble_verdict(path, facts, workspace_check)
 
 
-__all__ = ["ENGINES", "Hit", "SegmentCollision", "Verdict", "check_path", "parse_path"]
+PathFactsOf = Callable[[Problem, Sequence[Point], bool], PathFacts]
+_FACTS: dict[str, PathFactsOf] = {}
+
+
+def _path_facts(engine: str) -> PathFactsOf:
+    """The engine's `path_facts`, imported on first use (z3 takes ~0.2 s to import) and then
+    remembered: an import statement in every check cost ~1 us, 5% of a short path's check."""
+    hit = _FACTS.get(engine)
+    if hit is not None:
+        return hit
+    if engine == "exact":
+        from benchmark.checker.exact import path_facts
+    elif engine == "z3":
+        from benchmark.checker.z3_engine import path_facts  # type: ignore[no-redef]
+    else:
+        raise BadInputError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    _FACTS[engine] = path_facts
+    return path_facts
+
+
+__all__ = ["ENGINES", "Hit", "SegmentCollision", "Verdict", "check_parsed_path", "check_path",
+           "parse_path", "path_of_loaded"]

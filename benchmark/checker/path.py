@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from fractions import Fraction
 from typing import Any
 
 from benchmark.errors import PathError
@@ -51,3 +52,23 @@ def parse_path(raw: Any, *, allow_strings: bool = False) -> tuple[Point, ...]:
         except NumberError as exc:
             raise PathError(f"waypoint {i + 1}: {exc}") from None
     return tuple(points)
+
+
+def path_of_loaded(raw: Any) -> tuple[Point, ...]:
+    """`parse_path(raw)` for the path of a line that `loads_path_numbers` read (`check
+    --paths-file`): that reader gives a Fraction only for a number within the limits on paths,
+    so a list of [x, y] lists of Fractions is already a valid path and is taken as it is (the
+    to_fraction of every coordinate cost a sixth of a batch line). Anything else goes through
+    `parse_path`, which takes or refuses it with its usual message (tests compare the two)."""
+    if type(raw) is list and 0 < len(raw) <= MAX_WAYPOINTS:
+        points = []
+        for w in raw:
+            if type(w) is not list or len(w) != 2:
+                break
+            x, y = w
+            if type(x) is not Fraction or type(y) is not Fraction:
+                break
+            points.append((x, y))
+        else:
+            return tuple(points)
+    return parse_path(raw)

@@ -116,22 +116,23 @@ def _segment_collision(segment: int, hits: tuple[Hit, ...]) -> SegmentCollision:
 
 def assemble_verdict(path: Sequence[Point], facts: PathFacts, workspace_check: bool) -> Verdict:
     """Build the verdict from an engine's facts. Pure; shared by every engine."""
-    collisions = tuple(
+    collisions = tuple([
         _segment_collision(s, tuple([_hit(o, w) for o, w in hits]))
         for s, hits in enumerate(facts.hits)
         if hits
-    )
-    outside = tuple(i for i, inside in enumerate(facts.inside_workspace) if not inside)
-    if not workspace_check:
-        outside = ()
+    ])
+    inside = facts.inside_workspace
+    outside: tuple[int, ...] = ()
+    if workspace_check and False in inside:  # (a scan in C: most paths stay inside)
+        outside = tuple([i for i, ok in enumerate(inside) if not ok])
     # The prefix is the longest w[0..j] that is itself a correct partial path: w[0] in the start
     # set and collision-free, every waypoint so far inside the workspace (when checked), and
     # segments 0..j-1 collision-free. Empty when w[0] already fails.
     prefix: tuple[Point, ...] = ()
-    if facts.starts_in_init and not facts.first_point_collides and facts.inside_workspace[0]:
+    if facts.starts_in_init and not facts.first_point_collides and inside[0]:
         j = 0
         for s in range(len(path) - 1):
-            if facts.hits[s] or not facts.inside_workspace[s + 1]:
+            if facts.hits[s] or not inside[s + 1]:
                 break
             j = s + 1
         prefix = tuple(path[: j + 1])

@@ -17,7 +17,7 @@ import zlib
 from collections.abc import Callable, Iterator
 from typing import Any, BinaryIO, TextIO
 
-from benchmark.checker import check_path, parse_path
+from benchmark.checker import check_parsed_path, path_of_loaded
 from benchmark.checker.verdict import Verdict
 from benchmark.errors import BadInputError, HintbenchError
 from benchmark.geometry.numbers import NumberError, format_exact, loads_path_numbers
@@ -103,8 +103,8 @@ def answer(line: Line, engine: str, workspace_check: bool, problems: dict[str, A
             raise BadInputError("problem must be an id or a .json file path")
         if problem_ref not in problems:
             problems[problem_ref] = resolve_problem(problem_ref)
-        verdict = check_path(problems[problem_ref], parse_path(item["path"]), engine=engine,
-                             workspace_check=workspace_check)
+        verdict = check_parsed_path(problems[problem_ref], path_of_loaded(item["path"]),
+                                    engine=engine, workspace_check=workspace_check)
         return verdict_line(problem_ref, engine, verdict)
     except (HintbenchError, NumberError, ValueError) as exc:
         out = {"problem": problem_ref, "line": lineno, "error": str(exc)}

@@ -108,8 +108,25 @@ def loads_exact(text: str) -> Any:
         raise NumberError("the JSON is nested too deeply") from None
 
 
-# Literal text -> what `loads_path_numbers` gives for it; a batch of paths repeats its numbers.
-_PATH_NUMBERS: dict[str, Any] = {}
+class _PathNumbers(dict[str, Any]):
+    """Literal text -> what `loads_path_numbers` gives for it; a batch of paths repeats its
+    numbers. The JSON reader calls its `__getitem__` for every number: a remembered literal is
+    then found without a Python call (dict's own lookup), and only a new one reaches
+    `__missing__`. A JSON int literal never holds ".", "e" or "E", and a float literal always
+    does, so the two kinds share one table."""
+
+    def __missing__(self, text: str) -> Any:
+        if "." in text or "e" in text or "E" in text:
+            value = _read_path_float(text)
+        else:
+            value = _read_path_int(text)
+        if len(self) >= _MAX_PATH_NUMBERS:
+            self.clear()
+        self[text] = value
+        return value
+
+
+_PATH_NUMBERS = _PathNumbers()
 _MAX_PATH_NUMBERS = 1 << 16
 
 
@@ -121,16 +138,6 @@ def _path_number(value: Decimal | int) -> Any:
         return value  # left for the reader that refuses it, which names it as it always did
 
 
-def _remembered(text: str, read: Any) -> Any:
-    hit = _PATH_NUMBERS.get(text)
-    if hit is None:
-        hit = read(text)
-        if len(_PATH_NUMBERS) >= _MAX_PATH_NUMBERS:
-            _PATH_NUMBERS.clear()
-        _PATH_NUMBERS[text] = hit
-    return hit
-
-
 def _read_path_float(text: str) -> Any:
     plain = _plain_decimal(text)
     return plain if plain is not None else _path_number(_parse_float(text))
@@ -138,14 +145,6 @@ def _read_path_float(text: str) -> Any:
 
 def _read_path_int(text: str) -> Any:
     return _path_number(_parse_int(text))
-
-
-def _path_float(text: str) -> Any:
-    return _remembered(text, _read_path_float)
-
-
-def _path_int(text: str) -> Any:
-    return _remembered(text, _read_path_int)
 
 
 def _plain_decimal(text: str) -> Fraction | None:
@@ -176,8 +175,8 @@ def loads_path_numbers(text: str) -> Any:
     message; a literal `loads_exact` refuses is refused the same way here.
     """
     try:
-        return json.loads(text, parse_float=_path_float, parse_int=_path_int,
-                          parse_constant=_reject_constant)
+        return json.loads(text, parse_float=_PATH_NUMBERS.__getitem__,
+                          parse_int=_PATH_NUMBERS.__getitem__, parse_constant=_reject_constant)
     except RecursionError:
         raise NumberError("the JSON is nested too deeply") from None
 
@@ -213,6 +212,9 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
         return to_fraction(dec, bounded=bounded)
     elif isinstance(value, float):
         raise NumberError(f"{clip(value)} is a binary float; give exact decimals (parse JSON exactly)")
+    elif type(value) in _JSON_KINDS:  # a list, object or null where a number should be
+        raise NumberError(f"a coordinate is {_JSON_KINDS[type(value)]}, not a number; write "
+                          "each waypoint as [x, y] with two numbers, e.g. [4.5, 0.5]")
     else:
         raise NumberError(f"{clip(value, quote=True)} is not a number")
     if bounded:
@@ -224,6 +226,11 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
                 f"{clip(value)} has {digits} significant digits; at most {MAX_SIGNIFICANT_DIGITS}"
             )
     return result
+
+
+# What the JSON reader gives for a value that is not a number, named as JSON names it (its
+# Python form, e.g. "[Decimal('1.5'), 2]", means nothing to the user who wrote [1.5, 2]).
+_JSON_KINDS = {list: "a list", tuple: "a list", dict: "an object", type(None): "null"}
 
 
 def _decimal_fraction(value: Decimal) -> tuple[Fraction, int]:
