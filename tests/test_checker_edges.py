@@ -452,6 +452,9 @@ def test_a_batch_path_of_fractions_is_taken_without_parse_path(monkeypatch):
     points = path_of_loaded(numbers.loads_path_numbers("[[0.5, 1], [-2.25, 3.0]]"))
     assert points == ((F(1, 2), F(1)), (F(-9, 4), F(3)))
     assert type(points) is tuple and all(type(p) is tuple for p in points)
+    # The two ends of the waypoint limit take the same route.
+    assert path_of_loaded([[F(1), F(2)]]) == ((F(1), F(2)),)
+    assert len(path_of_loaded([[F(1), F(2)]] * MAX_WAYPOINTS)) == MAX_WAYPOINTS
     with pytest.raises(AssertionError):  # anything else does
         path_of_loaded([[F(1), F(2), F(3)]])
 
@@ -581,3 +584,29 @@ def test_a_coordinate_that_is_not_a_number_is_named_as_json_names_it(text, kind)
             parse_path(load(text))
         assert str(caught.value).startswith(f"waypoint 1: a coordinate is {kind}, not a number")
         assert "Decimal" not in str(caught.value) and "Fraction" not in str(caught.value)
+
+
+@pytest.mark.parametrize("value", [object(), {1, 2}, b"1.5", 1j])
+def test_a_value_of_no_json_kind_is_not_a_number(value):
+    with pytest.raises(NumberError, match="is not a number"):
+        to_fraction(value)
+
+
+def test_the_workspace_unchecked_reports_no_waypoint_outside_whatever_an_engine_says():
+    """assemble_verdict's policy, not the engines': with the workspace off, an engine's flags
+    for waypoints outside it are ignored."""
+    from benchmark.checker.verdict import PathFacts, assemble_verdict
+
+    path = [(F(0), F(0)), (F(50), F(50)), (F(60), F(60))]
+    facts = PathFacts(True, True, [True, False, False], [[], []], False)
+    unchecked = assemble_verdict(path, facts, workspace_check=False)
+    assert unchecked.outside_workspace == () and unchecked.valid
+    checked = assemble_verdict(path, facts, workspace_check=True)
+    assert checked.outside_workspace == (1, 2) and not checked.valid
+    assert checked.prefix == tuple(path[:1])
+
+
+def test_a_path_wholly_outside_the_workspace_lists_every_waypoint():
+    _, problem = build(SQUARE, GOAL, [])
+    verdict = check_path(problem, parse_path("[[30, 30], [40, 40], [-5, 30]]"))
+    assert verdict.outside_workspace == (0, 1, 2) and not verdict.valid and verdict.prefix == ()
