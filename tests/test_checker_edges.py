@@ -5,6 +5,7 @@ exact shape of the verdict JSON. Each test names the mistake it would catch."""
 
 from __future__ import annotations
 
+import math
 from decimal import Decimal
 from fractions import Fraction
 
@@ -610,3 +611,25 @@ def test_a_path_wholly_outside_the_workspace_lists_every_waypoint():
     _, problem = build(SQUARE, GOAL, [])
     verdict = check_path(problem, parse_path("[[30, 30], [40, 40], [-5, 30]]"))
     assert verdict.outside_workspace == (0, 1, 2) and not verdict.valid and verdict.prefix == ()
+
+
+_COORD = st.one_of(st.fractions(max_denominator=10**6), st.integers(-10**6, 10**6))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(_COORD, _COORD), min_size=1, max_size=6), st.integers(1, 10**4))
+def test_a_path_is_scaled_to_integers_by_the_lcm_of_its_denominators(path, lcm):
+    """Both routes of exact._scaled_path (Fraction slots; as_integer_ratio when an int is
+    among the coordinates) give every coordinate times L, with L the least common multiple."""
+    xs, ys, scale = exact._scaled_path(path, lcm)
+    expected = math.lcm(lcm, *(Fraction(c).denominator for p in path for c in p))
+    assert scale == expected
+    assert [Fraction(x, scale) for x in xs] == [Fraction(x) for x, _ in path]
+    assert [Fraction(y, scale) for y in ys] == [Fraction(y) for _, y in path]
+    assert all(type(v) is int for v in xs + ys)
+
+
+def test_a_path_with_int_coordinates_scales_as_one_of_fractions_does():
+    assert exact._scaled_path([(F(1, 2), 3), (F(1, 3), F(2))], 1) == ([3, 2], [18, 12], 6)
+    assert exact._scaled_path([(F(1, 2), F(3)), (F(1, 3), F(2))], 1) == ([3, 2], [18, 12], 6)
+    assert exact._scaled_path([(1, 2)], 5) == ([5], [10], 5)

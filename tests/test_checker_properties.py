@@ -127,6 +127,27 @@ def test_big_coordinates_take_the_python_int_fallback_and_agree():
     assert verdict.colliding_pairs() == [(0, 0), (1, 0), (2, 0)]
 
 
+@pytest.mark.parametrize("far, back", [("900000.123456789", "-0.5"),
+                                        ("-900000.123456789", "0.9")])
+def test_a_path_far_out_in_y_alone_takes_the_python_int_fallback_and_agrees(far, back):
+    """The int64 bound counts each of the path's own coordinates, y's among them: here only
+    the path's y (far up, or far down) is beyond INT64_SAFE once scaled by 10^9, while the
+    problem and every x stay below it; in int64 the line products would wrap around."""
+    problem = make_problem([box("0.2", "0.2", "0.4", "0.4")],
+                           init=box("-0.9", "-0.9", "-0.8", "-0.8"),
+                           goal=box("0.8", "0.8", "0.9", "0.9"), workspace=box(-1, -1, 1, 1))
+    xs = ["0.1", "0.3", "0.5", "0.35", "0.25"]
+    middle = [(xs[i % 5], far if i % 2 else back) for i in range(28)]
+    path = make_path(("-0.85", "-0.85"), *middle, ("0.85", "0.85"))
+    cp = exact.compile_problem(problem)
+    scale = math.lcm(cp.lcm, *(c.denominator for p in path for c in p))
+    assert cp.max_abs(scale) < exact.INT64_SAFE <= max(abs(y) * scale for _, y in path)
+    assert all(abs(x) * scale < exact.INT64_SAFE for x, _ in path)
+    assert len(path) * cp.edges_per_point > exact.SMALL_PATH_WORK  # the array route
+    verdict = assert_engines_agree(problem, path)
+    assert verdict.collisions and verdict.outside_workspace
+
+
 def test_a_gap_far_below_float_resolution_is_seen():
     # The sliver's top edge rises 1e-6 over 10; the segment passes 1e-20 above its tip.
     problem = make_problem([THIN_SLIVER], init=box(-2, -1, -1, 1), goal=box(11, -1, 12, 1),

@@ -406,17 +406,31 @@ def _small_path_facts(cp: CompiledProblem, xs: list[int], ys: list[int], scale: 
     return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
 
 
+def _scaled_path(path: Sequence[Point], lcm: int) -> tuple[list[int], list[int], int]:
+    """(x * L, y * L for each waypoint, L) for L the lcm of `lcm` and every coordinate's
+    denominator. A Fraction's two slots are read directly (as `numbers.fraction_of` sets
+    them): its `as_integer_ratio` is a Python call per coordinate, a seventh of a short path's
+    check. A path with an int coordinate (check_path accepts them) takes that route."""
+    try:
+        scale = math.lcm(lcm, *{c._denominator for p in path for c in p})  # type: ignore[attr-defined]
+        return ([x._numerator * (scale // x._denominator) for x, _ in path],  # type: ignore[attr-defined]
+                [y._numerator * (scale // y._denominator) for _, y in path],  # type: ignore[attr-defined]
+                scale)
+    except AttributeError:
+        ratios = [c.as_integer_ratio() for p in path for c in p]  # x0, y0, x1, y1, ...
+        scale = math.lcm(lcm, *{d for _, d in ratios})
+        scaled = [num * (scale // d) for num, d in ratios]
+        return scaled[0::2], scaled[1::2], scale
+
+
 def path_facts(problem: Problem, path: Sequence[Point], workspace_check: bool) -> PathFacts:
     """The exact engine's primitive facts about `path` (see `assemble_verdict`)."""
     cp = compile_problem(problem)
     n = len(path)
-    ratios = [c.as_integer_ratio() for p in path for c in p]  # x0, y0, x1, y1, ...
-    scale = math.lcm(cp.lcm, *{d for _, d in ratios})
-    scaled = [num * (scale // d) for num, d in ratios]
-    xs, ys = scaled[0::2], scaled[1::2]
+    xs, ys, scale = _scaled_path(path, cp.lcm)
     if n * cp.edges_per_point <= SMALL_PATH_WORK:
         return _small_path_facts(cp, xs, ys, scale, workspace_check)
-    biggest = max(cp.max_abs(scale), max(scaled), -min(scaled))
+    biggest = max(cp.max_abs(scale), max(xs), -min(xs), max(ys), -min(ys))
     dtype: type = np.int64 if biggest < INT64_SAFE else object
     e, v = cp.fused(scale, dtype)
 
