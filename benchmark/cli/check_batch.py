@@ -35,7 +35,8 @@ IN_FLIGHT = 3
 READY_AHEAD = 16
 # Below this size (about 1,000 lines of 10 waypoints, 0.2 s of checking) a file is answered
 # here alone: where the workers come from a fork server (it imports the checker: ~0.3 s of the
-# other core), or the first chunk alone is much of the file, they would save little or nothing.
+# other core), or each worker spends much of its share resolving problems, they would save
+# little or nothing.
 PARALLEL_MIN_BYTES = 256 * 1024
 _MODULES = ("benchmark.cli.check_batch",)
 
@@ -220,17 +221,14 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
                 "here")
             ready[place] = here(chunk)
 
-    # The first chunk is answered here before any worker starts: it fills the caches (each
-    # problem resolved and compiled) that a fork then starts with, instead of every worker
-    # filling its own (about 0.3 s for the 110 shipped problems).
-    first = source()
-    if first is None:
-        return
-    out.write(here(first))
-    out.flush()
-    written = 1
-    with forking_pool(workers, _MODULES, _init_worker,
-                      (engine, workspace_check, problems)) as pool:
+    # The checker (numpy with it) is imported before the fork, so no worker imports it again.
+    # The workers start at once, each resolving the problems it meets, rather than after this
+    # process answered a first chunk to fill caches a fork would share: the ~0.1 s of resolving
+    # the shipped problems then runs on both cores at once, not on one while the other waits
+    # (measured 2026-12-15: 0-15% less wall time in 5 of 6 alternating rounds, 5% more in one).
+    import benchmark.checker.exact  # noqa: F401
+    written = 0
+    with forking_pool(workers, _MODULES, _init_worker, (engine, workspace_check)) as pool:
         while True:
             for place in [p for p, (_c, f) in in_flight.items() if f.done()]:
                 collect(place)  # first, so that the top-up below refills what they freed
@@ -269,10 +267,9 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
 _state: dict[str, Any] = {}
 
 
-def _init_worker(engine: str, workspace_check: bool, problems: dict[str, Any]) -> None:
-    """A worker's settings, and the problems this process had resolved when it started (a
-    fork shares them; a fork server's worker gets a copy)."""
-    _state.update(engine=engine, workspace_check=workspace_check, problems=dict(problems))
+def _init_worker(engine: str, workspace_check: bool) -> None:
+    """A worker's settings, and its own table of resolved problems."""
+    _state.update(engine=engine, workspace_check=workspace_check, problems={})
 
 
 def _worker_chunk(chunk: Chunk) -> bytes:
