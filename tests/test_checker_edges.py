@@ -633,3 +633,28 @@ def test_a_path_with_int_coordinates_scales_as_one_of_fractions_does():
     assert exact._scaled_path([(F(1, 2), 3), (F(1, 3), F(2))], 1) == ([3, 2], [18, 12], 6)
     assert exact._scaled_path([(F(1, 2), F(3)), (F(1, 3), F(2))], 1) == ([3, 2], [18, 12], 6)
     assert exact._scaled_path([(1, 2)], 5) == ([5], [10], 5)
+
+
+@pytest.mark.parametrize("text", [
+    '{"path": [[1.5, 2]]}', "[1, 2.50, -0.0, 1e3]", "\ufeff[1.5]", "[1.5", "", "  ", "[1.5] x",
+    '{"a": NaN}', "[1, 2] ", '"\\ud800"', "[" * 3 + "]" * 3, "nul", "[1.5,]",
+])
+def test_the_exact_readers_answer_as_json_loads_with_their_hooks(text):
+    """loads_exact and loads_path_numbers keep one decoder each instead of json.loads's new
+    one per call: the same value, or the same error and message (a BOM included)."""
+    import json
+
+    for ours, hooks in (
+            (loads_exact, dict(parse_float=numbers._parse_float, parse_int=numbers._parse_int,
+                               parse_constant=numbers._reject_constant)),
+            (numbers.loads_path_numbers, dict(parse_float=numbers._PATH_NUMBERS.__getitem__,
+                                              parse_int=numbers._PATH_NUMBERS.__getitem__,
+                                              parse_constant=numbers._reject_constant))):
+        assert _outcome(ours, text) == _outcome(json.loads, text, **hooks)
+
+
+def _outcome(read, *args, **kwargs):  # type: ignore[no-untyped-def]
+    try:
+        return read(*args, **kwargs)
+    except ValueError as exc:
+        return (type(exc).__name__, str(exc))

@@ -98,11 +98,24 @@ def _parse_float(text: str) -> Decimal:
     return Decimal(text)
 
 
+# One decoder each, made once: json.loads with hooks builds a decoder and its scanner on every
+# call (a third of reading a batch line). The json module shares its own default decoder
+# between threads the same way.
+_EXACT_DECODER = json.JSONDecoder(parse_float=_parse_float, parse_int=_parse_int,
+                                  parse_constant=_reject_constant)
+
+
+def _decode(decoder: json.JSONDecoder, text: str) -> Any:
+    """`json.loads(text, ...)` with a decoder made once: the same value, or the same error."""
+    if text.startswith("\ufeff"):  # json.loads's own test and message
+        raise json.JSONDecodeError("Unexpected UTF-8 BOM (decode using utf-8-sig)", text, 0)
+    return decoder.decode(text)
+
+
 def loads_exact(text: str) -> Any:
     """Parse JSON text with every number read exactly (floats as Decimal, NaN/Infinity refused)."""
     try:
-        return json.loads(text, parse_float=_parse_float, parse_int=_parse_int,
-                          parse_constant=_reject_constant)
+        return _decode(_EXACT_DECODER, text)
     except RecursionError:
         # A deeply nested document must be a one-line error, never a traceback.
         raise NumberError("the JSON is nested too deeply") from None
@@ -128,6 +141,9 @@ class _PathNumbers(dict[str, Any]):
 
 _PATH_NUMBERS = _PathNumbers()
 _MAX_PATH_NUMBERS = 1 << 16
+_PATH_DECODER = json.JSONDecoder(parse_float=_PATH_NUMBERS.__getitem__,
+                                 parse_int=_PATH_NUMBERS.__getitem__,
+                                 parse_constant=_reject_constant)
 
 
 def _path_number(value: Decimal | int) -> Any:
@@ -175,8 +191,7 @@ def loads_path_numbers(text: str) -> Any:
     message; a literal `loads_exact` refuses is refused the same way here.
     """
     try:
-        return json.loads(text, parse_float=_PATH_NUMBERS.__getitem__,
-                          parse_int=_PATH_NUMBERS.__getitem__, parse_constant=_reject_constant)
+        return _decode(_PATH_DECODER, text)
     except RecursionError:
         raise NumberError("the JSON is nested too deeply") from None
 
