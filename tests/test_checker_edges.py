@@ -658,3 +658,16 @@ def _outcome(read, *args, **kwargs):  # type: ignore[no-untyped-def]
         return read(*args, **kwargs)
     except ValueError as exc:
         return (type(exc).__name__, str(exc))
+
+
+def test_a_problem_vertex_that_is_not_a_number_is_named_as_json_names_it():
+    from shapes import problem_dict
+
+    from benchmark.errors import ProblemFileError
+    from benchmark.problems.io import problem_from_dict
+
+    data = problem_dict([[(2, 2), (3, 2), (3, 3)]])
+    data["obstacles"][0][1] = [None, 2]
+    with pytest.raises(ProblemFileError, match=r"vertex 2: a coordinate is null, not a number; "
+                                               r"write each point as \[x, y\]"):
+        problem_from_dict(data, "p.json")

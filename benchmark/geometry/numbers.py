@@ -229,7 +229,7 @@ def to_fraction(value: Any, *, bounded: bool = False) -> Fraction:
         raise NumberError(f"{clip(value)} is a binary float; give exact decimals (parse JSON exactly)")
     elif type(value) in _JSON_KINDS:  # a list, object or null where a number should be
         raise NumberError(f"a coordinate is {_JSON_KINDS[type(value)]}, not a number; write "
-                          "each waypoint as [x, y] with two numbers, e.g. [4.5, 0.5]")
+                          "each point as [x, y] with two numbers, e.g. [4.5, 0.5]")
     else:
         raise NumberError(f"{clip(value, quote=True)} is not a number")
     if bounded:
