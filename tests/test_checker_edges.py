@@ -472,23 +472,29 @@ def test_a_parsed_path_gets_the_verdict_check_path_gives():
         check_parsed_path(problem, parse_path("[[0.5, 0.5]]"), engine="nope")
 
 
-def test_an_int_and_a_float_literal_of_one_value_are_remembered_apart():
+@pytest.fixture
+def empty_literal_table():  # type: ignore[no-untyped-def]
+    """The batch reader's table of remembered literals, empty, and emptied again afterwards
+    (a test that plants a value must not leave it for the next)."""
     numbers._PATH_NUMBERS.clear()
+    yield numbers._PATH_NUMBERS
+    numbers._PATH_NUMBERS.clear()
+
+
+def test_an_int_and_a_float_literal_of_one_value_are_remembered_apart(empty_literal_table):
     assert numbers.loads_path_numbers("[2, 2.0, 2.50, 2]") == [F(2), F(2), F(5, 2), F(2)]
-    assert set(numbers._PATH_NUMBERS) == {"2", "2.0", "2.50"}
-    numbers._PATH_NUMBERS["2.0"] = "remembered"  # a remembered literal is not read again
+    assert set(empty_literal_table) == {"2", "2.0", "2.50"}
+    empty_literal_table["2.0"] = "remembered"  # a remembered literal is not read again
     assert numbers.loads_path_numbers("[2.0]") == ["remembered"]
-    numbers._PATH_NUMBERS.clear()
 
 
-def test_the_remembered_literals_are_cleared_when_the_table_is_full(monkeypatch):
-    numbers._PATH_NUMBERS.clear()
+def test_the_remembered_literals_are_cleared_when_the_table_is_full(empty_literal_table,
+                                                                      monkeypatch):
     monkeypatch.setattr(numbers, "_MAX_PATH_NUMBERS", 3)
     numbers.loads_path_numbers("[1.5, 2.5, 3.5]")
-    assert len(numbers._PATH_NUMBERS) == 3
+    assert len(empty_literal_table) == 3
     assert numbers.loads_path_numbers("[4.5]") == [F(9, 2)]
-    assert set(numbers._PATH_NUMBERS) == {"4.5"}
-    numbers._PATH_NUMBERS.clear()
+    assert set(empty_literal_table) == {"4.5"}
 
 
 @settings(max_examples=500, deadline=None)
