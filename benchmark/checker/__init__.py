@@ -57,7 +57,7 @@ def check_parsed_path(
 ) -> Verdict:
     """`check_path` for a path that `parse_path` (or `path_of_loaded`) returned: one or more
     waypoints whose coordinates are all Fractions. The same verdict, without testing every
-    coordinate's type again (a tenth of a short path's check)."""
+    coordinate's type again (~0.7 us for 6 waypoints, 3% of a short path's check)."""
     if engine == "z3":
         pairs = max(1, len(path) - 1) * len(problem.obstacles)
         if pairs > MAX_Z3_PAIRS:  # ~0.6 ms a pair: bound the time a path can take
