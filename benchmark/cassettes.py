@@ -144,15 +144,21 @@ def _canonical(raw: bytes) -> bytes:
 
 def before_record_request(request: Any) -> Any:
     """vcrpy hook (on a copy of every request): drop secrets and volatile headers, swap images."""
-    for name in list(request.headers):
-        if name.lower() not in KEPT_REQUEST_HEADERS:
-            del request.headers[name]
-    parts = urlsplit(request.uri)
-    query = [(k, v) for k, v in parse_qsl(parts.query, keep_blank_values=True)
-             if k not in DROPPED_QUERY_PARAMS]
-    request.uri = redact_secrets(urlunsplit(parts._replace(query=urlencode(query))))
+    for name in [n for n in request.headers if n.lower() not in KEPT_REQUEST_HEADERS]:
+        del request.headers[name]
+    request.uri = redact_secrets(_without_dropped_params(request.uri))
     request.body = canonical_request_body(request.body)
     return request
+
+
+@functools.lru_cache(maxsize=64)
+def _without_dropped_params(uri: str) -> str:
+    """`uri` without the DROPPED_QUERY_PARAMS (remembered: a run posts to one or two URLs, and
+    splitting and re-joining one cost ~10 us per request)."""
+    parts = urlsplit(uri)
+    query = [(k, v) for k, v in parse_qsl(parts.query, keep_blank_values=True)
+             if k not in DROPPED_QUERY_PARAMS]
+    return urlunsplit(parts._replace(query=urlencode(query)))
 
 
 def before_record_response(response: dict[str, Any]) -> dict[str, Any]:
@@ -346,12 +352,21 @@ def _copy_request(request: Any) -> Any:
     """A copy of a live vcrpy request for hintbench's filter to change: vcrpy's own wrapper
     deep-copies it (~0.3 ms with its body and headers), but its parts are immutable strings and
     bytes, so new headers are all a copy needs. make_vcr adds no filter of vcrpy's own (no
-    filter_headers, ignore_hosts ...), so the filter below is the whole chain."""
+    filter_headers, ignore_hosts ...), so the filter below is the whole chain.
+
+    The copy carries only the headers that `before_record_request` keeps (KEPT_REQUEST_HEADERS):
+    it would delete the others at once, and copying an SDK's ~17 headers into vcrpy's
+    case-insensitive dict and deleting them again was a fifth of the filter's time. A kept
+    header's name is written in lower case (httpx2 gives every name so already); headers are
+    not among the matchers (make_vcr's match_on), so the match is the same, and a test
+    compares the result with a full copy's."""
     from vcr.request import Request
 
     if request._was_file or request._was_iter:  # not what httpx2 gives; vcrpy's copy then
         return copy.deepcopy(request)
-    return Request(request.method, request.uri, request.body, dict(request.headers.items()))
+    headers = request.headers  # vcrpy's case-insensitive dict: a kept name is looked up
+    return Request(request.method, request.uri, request.body,
+                   {name: headers[name] for name in KEPT_REQUEST_HEADERS if name in headers})
 
 
 @functools.lru_cache(maxsize=1)

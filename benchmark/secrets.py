@@ -42,10 +42,10 @@ def _secret_values() -> list[str]:
     global _sorted_values
     # Every reply and every stored body is redacted: the sorted list is kept while the four
     # variables and the registered keys are unchanged (a test may set a variable at any time).
-    env = tuple(os.environ.get(v) or "" for v in SECRET_ENV_VARS)
+    env = tuple(map(os.environ.get, SECRET_ENV_VARS))  # None: not set
     current = (*env, len(_registered))
     if current != _sorted_values[0]:
-        values = set(env) | _registered
+        values = {v for v in env if v} | _registered
         # Longest first, so a key that contains another is replaced whole.
         _sorted_values = (current, sorted(
             (v for v in values if len(v) >= _MIN_SECRET_CHARS and v != DUMMY_KEY),
@@ -65,10 +65,10 @@ def redact_json_text(text: str) -> str:
     """A JSON document's text with known keys redacted in its raw form and, when a key hides
     behind an escape (`\\u0073k-...`), in its decoded strings too (the document is then
     re-serialised; a body that is not JSON is redacted as text)."""
-    text = redact_secrets(text)
     values = _secret_values()
     if not values:
         return text
+    text = redact_secrets(text)
     try:
         data = json.loads(text)
     except (ValueError, RecursionError):

@@ -643,6 +643,23 @@ def test_redaction_follows_the_environment_as_it_changes(monkeypatch):
     assert redact_secrets(other) == "REDACTED"
 
 
+def test_an_empty_key_variable_redacts_nothing_and_escaped_keys_follow_the_environment(
+        monkeypatch):
+    from benchmark.secrets import redact_json_text, redact_secrets
+
+    key = "sk-test-" + "e" * 30
+    escaped = json.dumps({"echo": "\\u0073" + key[1:]}).replace("\\\\", "\\")
+    for var in ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "GEMINI_API_KEY", "GOOGLE_API_KEY"):
+        monkeypatch.setenv(var, "")  # set, but empty: no value to redact
+    assert redact_secrets("plain text") == "plain text"
+    assert redact_json_text(escaped) == escaped
+    monkeypatch.setenv("GEMINI_API_KEY", key)
+    assert key not in json.loads(redact_json_text(escaped))["echo"]
+    assert json.loads(redact_json_text(escaped)) == {"echo": "REDACTED"}
+    monkeypatch.setenv("GEMINI_API_KEY", "")
+    assert redact_json_text(escaped) == escaped
+
+
 def _member(data: bytes) -> bytes:
     return gzip.compress(data, mtime=0)
 

@@ -12,6 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from benchmark.errors import BadInputError, CheckFailedError
 from benchmark.providers.baseline_server import BaselineServer, FaultConfig
@@ -82,6 +84,36 @@ def test_playback_runs_the_whole_filter_chain_without_vcrpys_copies():
     assert "authorization" not in {h.lower() for h in filtered.headers}
     assert live.headers["Authorization"] == "Bearer x" and live.uri.endswith("key=abc")
     assert live.body == b'{"b": 1, "a": 2}'
+
+
+_HEADER_NAMES = ("content-type", "Content-Type", "CONTENT-TYPE", "authorization", "x-api-key",
+                 "x-goog-api-key", "user-agent", "x-stainless-os", "cookie", "Accept")
+
+
+@settings(max_examples=60, deadline=None)
+@given(headers=st.dictionaries(st.sampled_from(_HEADER_NAMES), st.text(min_size=1, max_size=12),
+                               max_size=6),
+       query=st.sampled_from(("", "?key=abc", "?alt=sse&key=abc", "?a=1&b=&key=", "?a=%20b")),
+       body=st.dictionaries(st.sampled_from(("model", "messages", "b", "a")),
+                            st.one_of(st.integers(), st.text(max_size=8)), max_size=4))
+def test_the_playback_copy_filters_to_what_a_full_copy_filters_to(headers, query, body):
+    """`_copy_request` carries only the headers the filter keeps; filtered, it is the full
+    copy's result (header names compared case-blind: no matcher reads headers)."""
+    import copy
+
+    from vcr.request import Request
+
+    from benchmark import cassettes
+
+    live = Request("POST", f"http://h:1/v1/chat/completions{query}",
+                   json.dumps(body).encode(), headers)
+    lean = cassettes.before_record_request(cassettes._copy_request(live))
+    full = cassettes.before_record_request(copy.deepcopy(live))
+    assert (lean.method, lean.uri, lean.body) == (full.method, full.uri, full.body)
+    assert {k.lower(): v for k, v in lean.headers.items()} == \
+        {k.lower(): v for k, v in full.headers.items()}
+    assert "key=" not in lean.uri
+    assert dict(live.headers) == dict(Request("POST", "u", b"", headers).headers)  # untouched
 
 
 def test_only_patchers_of_libraries_that_are_not_installed_are_skipped():

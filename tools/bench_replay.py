@@ -1,28 +1,34 @@
 #!/usr/bin/env python3
 """Benchmark of verifying and replaying the shipped recorded runs (cassettes/).
 
-    python tools/bench_replay.py [--root DIR] [--cassettes DIR] [--jobs 2] [--json]
+    python tools/bench_replay.py [--root DIR] [--cassettes DIR] [--jobs 2] [--rounds 3] [--json]
 
 `--root` measures another checkout (see tools/benchtargets.py) on the same runs: by default
 this checkout's `cassettes/` and `transcribed/`. Every `hintbench verify` here gets a fresh,
 empty verification cache, so nothing is reused.
 
 Measured:
-* `hintbench verify` of every replayable run with --jobs 1 and --jobs N (default 2): wall time
-  and CPU time (the command and its workers);
+* `hintbench verify` of every replayable run with --jobs 1 and --jobs N (default 2), in
+  `--rounds` alternating rounds (default 3; the order flips each round): wall time and CPU
+  time (the command and its workers). The --jobs ratios are the medians of each round's
+  paired ratio: one pair alone swung from 1.16x to 1.60x within minutes on 2026-12-15;
+* what two CPUs allow: the small probe of benchtargets.parallel_efficiency, and the same with
+  a replay as the work (`replay_efficiency`), which shares more of the machine;
 * an in-process replay of each run (one worker), with a timer around the model call (the SDK
   plus vcrpy playback): per run its time and exchanges, from which a least-squares line gives
   the fixed cost of a run and the cost of an exchange (the slope: seconds per 1,000
   exchanges); the SDK + playback share per exchange, for the real model's runs (SmolLM2) apart
-  from the baselines, whose ten identical trials flatter any cache; and, timed directly, each
+  from the baselines, whose ten identical trials flatter any cache, split into the playback
+  (vcrpy's stub from live request to played response, with hintbench's filter and match) and
+  the rest (the SDK and httpx2); and, timed directly, each
   run's work outside its episodes (the intercept mixes in what runs differ by per exchange);
 * the transcribed runs' re-check (they are re-checked, not replayed), apart;
 * repository size and bytes per exchange.
 
 Targets: all shipped runs verified in <= 30 s with --jobs 2; --jobs 2 >= 1.6x faster than
 --jobs 1 at <= 1.15x its CPU (printed beside what this machine's two CPUs allow: see
-benchtargets.parallel_efficiency); per-run fixed cost <= 0.2 s; SDK + playback <= 0.5 ms per
-exchange; the shipped runs <= 25 MB.
+benchtargets.parallel_efficiency and replay_efficiency); per-run fixed cost <= 0.2 s;
+SDK + playback <= 0.5 ms per exchange; the shipped runs <= 25 MB.
 """
 
 from __future__ import annotations
@@ -91,7 +97,7 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
     import benchmark.providers.openai_provider as oa
     from benchmark.recording import replay_run
 
-    spent = {"model": 0.0, "episodes": 0.0}
+    spent = {"model": 0.0, "episodes": 0.0, "playback": 0.0}
     complete = oa.OpenAIModel.complete
 
     def timed_complete(self, request):  # type: ignore[no-untyped-def]
@@ -102,6 +108,21 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
             spent["model"] += time.perf_counter() - t0
 
     oa.OpenAIModel.complete = timed_complete  # type: ignore[method-assign]
+    # Within the model call, vcrpy's stub from the live request to the played response
+    # (its request conversion, hintbench's filter and match, the response it builds): the
+    # playback's share. The rest is the SDK and httpx2 (and the provider's own few lines).
+    import vcr.stubs.httpx_stubs as stubs
+
+    vcr_request = stubs._vcr_request
+
+    def timed_vcr_request(*args, **kwargs):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+        try:
+            return vcr_request(*args, **kwargs)
+        finally:
+            spent["playback"] += time.perf_counter() - t0
+
+    stubs._vcr_request = timed_vcr_request
     # The episodes' share of a run, timed directly: what is left is the run's own fixed work
     # (reading and checking run.json, the claims, aggregation), free of the intercept's
     # confounding (runs differ in episodes per exchange and in hint cost per exchange).
@@ -120,11 +141,12 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
     replay_run(folders[0], out=None)  # warm: imports, SDK client, caches of the first run
     runs = []
     for folder in folders:
-        spent["model"] = spent["episodes"] = 0.0
+        spent["model"] = spent["episodes"] = spent["playback"] = 0.0
         t0 = time.perf_counter()
         replay_run(folder, out=None)
         total = time.perf_counter() - t0
         runs.append({"run": folder.name, "s": total, "model_s": spent["model"],
+                     "playback_s": spent["playback"],
                      "outside_episodes_s": total - spent["episodes"],
                      "exchanges": exchanges_of(folder)})
     rechecks = []
@@ -140,6 +162,51 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
         rechecks.append({"run": folder.name, "s": time.perf_counter() - t0,
                          "ok": failure is None})
     return {"runs": runs, "rechecks": rechecks}
+
+
+def _timed_replay(folder: str, ready: Any, go: Any, out: Any) -> None:
+    """In a child: replay `folder` once to warm up, say ready, wait for the start signal, then
+    put the wall time of a second replay on `out`."""
+    from benchmark.recording import replay_run
+
+    replay_run(Path(folder), out=None)
+    ready.put(None)
+    go.wait()
+    t0 = time.perf_counter()
+    replay_run(Path(folder), out=None)
+    out.put(time.perf_counter() - t0)
+
+
+def _replays_in(processes: int, folder: Path) -> float:
+    """The slowest wall time of `processes` children replaying `folder` at the same moment."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    ready, out, go = ctx.Queue(), ctx.Queue(), ctx.Event()
+    kids = [ctx.Process(target=_timed_replay, args=(str(folder), ready, go, out))
+            for _ in range(processes)]
+    for kid in kids:
+        kid.start()
+    for _ in kids:
+        ready.get()
+    go.set()
+    times = [out.get() for _ in kids]
+    for kid in kids:
+        kid.join()
+    return max(times)
+
+
+def replay_efficiency(folder: Path, repeats: int = 3) -> float:
+    """benchtargets.parallel_efficiency with a replay of `folder` as the work: how fast each of
+    two processes replaying at once runs, as a fraction of one alone (alternating, the best of
+    `repeats` each). A replay touches far more memory than the small probe, so it feels what
+    two CPUs share (caches, memory bandwidth, a host's other tenants) more: this, not the probe,
+    bounds what `--jobs 2` can gain."""
+    alone, pair = [], []
+    for _ in range(repeats):
+        alone.append(_replays_in(1, folder))
+        pair.append(_replays_in(2, folder))
+    return min(alone) / min(pair)
 
 
 def fit(points: list[tuple[float, float]]) -> tuple[float, float]:
@@ -159,6 +226,8 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cassettes", type=Path, default=HERE / "cassettes")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="alternating rounds of verify --jobs 1 and --jobs N (default 3)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -176,8 +245,22 @@ def main(argv: list[str]) -> int:
     names = [str(f) for f in folders]
     with OthersLoad() as quiet_machine:
         machine = parallel_efficiency()
-    wall1, cpu1, load1 = timed_command(root, ["verify", *names, "--jobs", "1"])
-    walln, cpun, loadn = timed_command(root, ["verify", *names, "--jobs", str(args.jobs)])
+    with OthersLoad() as quiet_workload:
+        workload = replay_efficiency(min(folders, key=lambda f: abs(exchanges[f.name] - 600)))
+    rounds = []
+    for k in range(args.rounds):  # alternating, the order flipped each round: the host drifts
+        order = ("1", str(args.jobs)) if k % 2 == 0 else (str(args.jobs), "1")
+        measured_round = {j: timed_command(root, ["verify", *names, "--jobs", j]) for j in order}
+        rounds.append((measured_round["1"], measured_round[str(args.jobs)]))
+
+    def medians(side: int) -> tuple[float, float, float]:
+        """(median wall s, median CPU s, the largest others' load) of one side of the rounds."""
+        return (statistics.median(r[side][0] for r in rounds),
+                statistics.median(r[side][1] for r in rounds), max(r[side][2] for r in rounds))
+
+    (wall1, cpu1, load1), (walln, cpun, loadn) = medians(0), medians(1)
+    speedups = [one[0] / many[0] for one, many in rounds]
+    cpu_ratios = [many[1] / one[1] for one, many in rounds]
 
     env = {**os.environ, "HINTBENCH_CACHE_DIR": tempfile.mkdtemp(prefix="bench-cache-")}
     with OthersLoad() as quiet:
@@ -203,12 +286,20 @@ def main(argv: list[str]) -> int:
         "bytes": sum(sizes.values()),
         "verify_jobs1": {"wall_s": wall1, "cpu_s": cpu1, "others_load": load1},
         f"verify_jobs{args.jobs}": {"wall_s": walln, "cpu_s": cpun, "others_load": loadn},
+        "verify_rounds": [{"jobs1": list(one), f"jobs{args.jobs}": list(many)}
+                          for one, many in rounds],
+        "speedup_median": statistics.median(speedups),
+        "cpu_ratio_median": statistics.median(cpu_ratios),
+        "replay_parallel_efficiency": workload,
+        "replay_parallel_efficiency_others_load": quiet_workload.value,
         "per_run": runs, "fixed_s_per_run": fixed,
         "outside_episodes_s_median": statistics.median(r["outside_episodes_s"] for r in runs),
         "s_per_1000_exchanges": 1000 * per_exchange,
         "sdk_playback_ms_per_exchange": {"real_model": per_ex(real, "model_s"),
                                          "baselines": per_ex(base, "model_s")},
         "total_ms_per_exchange": {"real_model": per_ex(real, "s"), "baselines": per_ex(base, "s")},
+        "playback_ms_per_exchange": {"real_model": per_ex(real, "playback_s"),
+                                     "baselines": per_ex(base, "playback_s")},
         "transcribed_rechecks": measured["rechecks"],
         "machine_parallel_efficiency": machine,
         "machine_parallel_efficiency_others_load": quiet_machine.value,
@@ -216,10 +307,11 @@ def main(argv: list[str]) -> int:
     targets = [
         Target(f"verify all {len(folders)} runs, --jobs {args.jobs} (wall)", walln, 30.0, "s",
                others_load=loadn),
-        Target(f"--jobs {args.jobs} speed-up over --jobs 1 (wall)", wall1 / walln, 1.6, "x",
-               higher_is_better=True, others_load=max(load1, loadn)),
-        Target(f"--jobs {args.jobs} CPU over --jobs 1 CPU", cpun / cpu1, 1.15, "x",
+        Target(f"--jobs {args.jobs} speed-up over --jobs 1 (wall, median of rounds)",
+               statistics.median(speedups), 1.6, "x", higher_is_better=True,
                others_load=max(load1, loadn)),
+        Target(f"--jobs {args.jobs} CPU over --jobs 1 CPU (median of rounds)",
+               statistics.median(cpu_ratios), 1.15, "x", others_load=max(load1, loadn)),
         Target("fixed cost of a run (least-squares intercept)", fixed, 0.2, "s",
                others_load=load_inner),
         Target("SDK + playback per exchange, all runs", per_ex(runs, "model_s"), 0.5, "ms",
@@ -237,12 +329,24 @@ def main(argv: list[str]) -> int:
         print(f"{r['run']:44} {r['exchanges']:9,} {r['s']:9.2f} "
               f"{1000 * r['model_s'] / max(1, r['exchanges']):14.2f} "
               f"{1000 * r['s'] / max(1, r['exchanges']):7.2f}")
-    print(f"\nverify --jobs 1: {wall1:.1f} s wall, {cpu1:.1f} s CPU (others' load {load1:.2f})")
-    print(f"verify --jobs {args.jobs}: {walln:.1f} s wall, {cpun:.1f} s CPU "
-          f"(others' load {loadn:.2f})")
+    print()
+    for k, (one, many) in enumerate(rounds, 1):
+        print(f"round {k}: verify --jobs 1 {one[0]:.1f} s wall, {one[1]:.1f} s CPU; --jobs "
+              f"{args.jobs} {many[0]:.1f} s wall, {many[1]:.1f} s CPU: {one[0] / many[0]:.2f}x "
+              f"faster at {many[1] / one[1]:.2f}x the CPU (others' load {one[2]:.2f}, "
+              f"{many[2]:.2f})")
+    print(f"medians: verify --jobs 1 {wall1:.1f} s wall, {cpu1:.1f} s CPU; --jobs {args.jobs} "
+          f"{walln:.1f} s wall, {cpun:.1f} s CPU")
     print(f"this machine: two busy processes each run at {machine:.0%} of one alone, so two "
           f"workers can be at most {2 * machine:.2f}x faster than one, at >= {1 / machine:.2f}x "
           f"its CPU (others' load {quiet_machine.value:.2f})")
+    print(f"  with a replay as the work: {workload:.0%} of one alone, so at most "
+          f"{2 * workload:.2f}x faster, at >= {1 / workload:.2f}x the CPU (others' load "
+          f"{quiet_workload.value:.2f})")
+    if args.jobs == 2:  # the probes run two processes
+        print(f"  so --jobs 2 reached {statistics.median(speedups) / (2 * workload):.0%} of "
+              f"that speed-up, at {statistics.median(cpu_ratios) * workload:.2f}x that CPU "
+              "(the probe and the rounds ran minutes apart: the host's drift is in this too)")
     print(f"replay cost: {fixed:.3f} s per run + {1000 * per_exchange:.2f} s per 1,000 exchanges "
           f"(one worker, in process)")
     outside = sorted(r["outside_episodes_s"] for r in runs)
@@ -250,8 +354,12 @@ def main(argv: list[str]) -> int:
           f"{statistics.median(outside):.3f} s, largest {outside[-1]:.3f} s")
     for label, key in (("SmolLM2 (real model)", "real_model"), ("baselines", "baselines")):
         print(f"  {label:22} SDK + playback "
-              f"{figures['sdk_playback_ms_per_exchange'][key]:.2f} ms/exchange, everything "
+              f"{figures['sdk_playback_ms_per_exchange'][key]:.2f} ms/exchange (of which "
+              f"playback {figures['playback_ms_per_exchange'][key]:.2f}), everything "
               f"{figures['total_ms_per_exchange'][key]:.2f} ms/exchange")
+    print(f"  all runs: the SDK and httpx2 alone {per_ex(runs, 'model_s') - per_ex(runs, 'playback_s'):.2f} "
+          f"ms/exchange; vcrpy's stub with hintbench's filter and match "
+          f"{per_ex(runs, 'playback_s'):.2f} ms/exchange")
     for r in measured["rechecks"]:
         print(f"transcribed {r['run']}: re-checked in {r['s']:.2f} s "
               f"({'passes' if r['ok'] else 'FAILS'})")
