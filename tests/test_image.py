@@ -14,6 +14,7 @@ from benchmark.hints.image import (
     BLUE,
     DARK,
     GREEN,
+    KEPT_IMAGE_BLOCKS,
     PALETTE,
     RED,
     WHITE,
@@ -69,6 +70,42 @@ def zigzag(problem: Problem, n: int = 30) -> list[tuple[Fraction, Fraction]]:
 
 
 # --- named edge cases ------------------------------------------------------------------------
+
+
+def _blocks_and_maps(given: str | None) -> tuple[int, str]:
+    """In a fresh process with PILLOW_BLOCKS_MAX as `given` (None: unset): Pillow's number of
+    kept blocks, and a digest of the PNG bytes of maps drawn one after another (so that a
+    later one may get a block an earlier one left, with its pixels)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PILLOW_BLOCKS_MAX"}
+    if given is not None:
+        env["PILLOW_BLOCKS_MAX"] = given
+    code = (
+        "import hashlib\n"
+        "from PIL import Image\n"
+        "from benchmark.hints.image import render_map\n"
+        "from benchmark.problems.suites import get_problem\n"
+        "h = hashlib.sha256()\n"
+        "for pid in ('maze', 'easy', 'box', 'maze', 'easy'):\n"
+        "    for size in (384, 200):\n"
+        "        h.update(render_map(get_problem(pid), [[0, 0], [3, 2]], size=size).png)\n"
+        "print(Image.core.get_blocks_max(), h.hexdigest())\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    return int(out[0]), out[1]
+
+
+def test_freed_image_blocks_are_kept_unless_the_user_sets_pillows_variable() -> None:
+    """A fresh process that imports the renderer keeps KEPT_IMAGE_BLOCKS freed blocks for
+    reuse; a PILLOW_BLOCKS_MAX of the user's is Pillow's to apply and stays as given. Reused
+    blocks change no byte of a map."""
+    kept, maps = _blocks_and_maps(None)
+    assert kept == KEPT_IMAGE_BLOCKS > 0
+    assert _blocks_and_maps("0") == (0, maps)
+    assert _blocks_and_maps("3") == (3, maps)
 
 
 def test_path_with_one_waypoint_draws_only_its_marker(easy: Problem) -> None:

@@ -41,6 +41,7 @@ from __future__ import annotations
 import hashlib
 import io
 import math
+import os
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -54,6 +55,15 @@ from benchmark.geometry.polygon import Point, Polygon
 from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.limits import MAX_IMAGE_SIDE
 from benchmark.problems.model import Problem
+
+# Pillow gives an image's memory back to the system as soon as the image is freed: its cache of
+# freed blocks is off unless PILLOW_BLOCKS_MAX (Pillow's documented variable) asks for one. An
+# episode draws a map per turn, so each drawing faulted its pages in afresh; a replay of
+# baseline-greedy-all in a fresh process took ~330,000 page faults, most of them that. A few
+# kept blocks (a map's are under 1 MB) end it; a user's own PILLOW_BLOCKS_MAX is left alone.
+KEPT_IMAGE_BLOCKS = 8
+if "PILLOW_BLOCKS_MAX" not in os.environ:
+    Image.core.set_blocks_max(KEPT_IMAGE_BLOCKS)
 
 DEFAULT_SIZE = 384
 # The view widens the workspace's larger side by this fraction at each end.
