@@ -238,6 +238,17 @@ def _payloads(config: RunConfig, jobs: list[Job], by_id: dict[str, Problem],
 
 _shared_pool: ProcessPoolExecutor | None = None
 
+# What every replayed episode imports, for the workers to have before their first: the loop and
+# the cassettes, and what they import only when first used (the exact checker with numpy, the
+# map renderer with Pillow, vcrpy's stubs, which it imports as each cassette opens, and
+# httpcore2, which the SDK's transport loads). Imported by the fork server, once, these cost a
+# worker nothing; the lazy ones alone were 0.17-0.26 s of CPU in each worker (measured
+# 2026-12-15). A module that is not installed is skipped. A test pins the list.
+EPISODE_MODULES = ("benchmark.loop", "benchmark.cassettes", "benchmark.recording",
+                   "benchmark.checker.exact", "benchmark.hints.image", "benchmark.runs.metrics",
+                   "benchmark.providers.registry", "vcr.cassette", "vcr.stubs.httpx_stubs",
+                   "vcr.stubs.requests_stubs", "vcr.stubs.urllib3_stubs", "httpcore2")
+
 
 def _warm_worker(modules: tuple[str, ...]) -> None:
     """Import what the episodes will need (the SDK is most of a worker's start-up)."""
@@ -291,7 +302,7 @@ def worker_pool(jobs: int, providers: Iterable[str] = ()) -> Iterator[None]:
     from benchmark.providers.registry import HTTP_PROVIDERS, SDK_IMPORTS
 
     providers = sorted(set(providers))
-    modules = ("benchmark.loop", "benchmark.cassettes", "vcr.cassette", *(
+    modules = (*EPISODE_MODULES, *(
         name for p in providers if p in HTTP_PROVIDERS
         for name in (HTTP_PROVIDERS[p][0], SDK_IMPORTS[p])))
     with process_pool(jobs, modules) as pool:

@@ -110,6 +110,28 @@ def test_one_worker_pool_serves_every_run_of_a_command_and_none_outlives_it(reco
     assert getattr(forkserver._forkserver, "_forkserver_pid", None) is None
 
 
+def test_the_fork_servers_imports_leave_an_episode_nothing_of_ours_to_import(recorded):
+    """A worker forked after EPISODE_MODULES (and the provider's SDK) are imported replays
+    episodes without importing any further module of hintbench, vcrpy, numpy, Pillow or
+    httpcore2: a lazy import added to the episode's path would cost every worker again."""
+    code = (
+        "import importlib, sys\n"
+        "from pathlib import Path\n"
+        "from benchmark.recording import EPISODE_MODULES, replay_run\n"
+        # runs.manifest: replay_run's own check of the claims, in the command, not a worker
+        "for name in (*EPISODE_MODULES, 'benchmark.providers.openai_provider', 'openai',\n"
+        "             'benchmark.runs.manifest'):\n"
+        "    importlib.import_module(name)\n"
+        "before = set(sys.modules)\n"
+        f"for run in ({str(recorded / 'long')!r}, {str(recorded / 'short')!r}):\n"
+        "    replay_run(Path(run), out=None)\n"
+        "print(' '.join(sorted(m for m in set(sys.modules) - before if m.split('.')[0] in\n"
+        "      ('benchmark', 'vcr', 'numpy', 'PIL', 'httpcore2'))))\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout
+    assert out.split() == []
+
+
 def test_pool_workers_get_the_environment_and_directory_of_the_command(tmp_path, monkeypatch):
     """A fork server's workers inherit the server's environment and working directory, which
     may be older than the command's (here a server started before both changed): the pool
