@@ -13,7 +13,8 @@ Measured:
   time (the command and its workers). The --jobs ratios are the medians of each round's
   paired ratio: one pair alone swung from 1.16x to 1.60x within minutes on 2026-12-15;
 * what two CPUs allow: the small probe of benchtargets.parallel_efficiency, and the same with
-  a replay as the work (`replay_efficiency`), which shares more of the machine;
+  a replay as the work (`replay_efficiency`), which shares more of the machine, run at the
+  start of each round, so that each round's ratios are read against its own bound;
 * an in-process replay of each run (one worker), with a timer around the model call (the SDK
   plus vcrpy playback): per run its time and exchanges, from which a least-squares line gives
   the fixed cost of a run and the cost of an exchange (the slope: seconds per 1,000
@@ -245,13 +246,20 @@ def main(argv: list[str]) -> int:
     names = [str(f) for f in folders]
     with OthersLoad() as quiet_machine:
         machine = parallel_efficiency()
-    with OthersLoad() as quiet_workload:
-        workload = replay_efficiency(min(folders, key=lambda f: abs(exchanges[f.name] - 600)))
-    rounds = []
+    probe_run = min(folders, key=lambda f: abs(exchanges[f.name] - 600))
+    rounds, probes, probe_loads = [], [], []
     for k in range(args.rounds):  # alternating, the order flipped each round: the host drifts
+        # Each round starts with its own replay probe (the best of two, alone and in pairs),
+        # so that its ratios can be read against what the machine allowed a minute, not a
+        # quarter of an hour, apart. The host's speed moves within seconds too: a probe can
+        # read low, and a round can then pass 100% of it.
+        with OthersLoad() as quiet_workload:
+            probes.append(replay_efficiency(probe_run, repeats=2))
+        probe_loads.append(quiet_workload.value)
         order = ("1", str(args.jobs)) if k % 2 == 0 else (str(args.jobs), "1")
         measured_round = {j: timed_command(root, ["verify", *names, "--jobs", j]) for j in order}
         rounds.append((measured_round["1"], measured_round[str(args.jobs)]))
+    workload = statistics.median(probes)
 
     def medians(side: int) -> tuple[float, float, float]:
         """(median wall s, median CPU s, the largest others' load) of one side of the rounds."""
@@ -291,7 +299,8 @@ def main(argv: list[str]) -> int:
         "speedup_median": statistics.median(speedups),
         "cpu_ratio_median": statistics.median(cpu_ratios),
         "replay_parallel_efficiency": workload,
-        "replay_parallel_efficiency_others_load": quiet_workload.value,
+        "replay_parallel_efficiency_per_round": probes,
+        "replay_parallel_efficiency_others_load": max(probe_loads),
         "per_run": runs, "fixed_s_per_run": fixed,
         "outside_episodes_s_median": statistics.median(r["outside_episodes_s"] for r in runs),
         "s_per_1000_exchanges": 1000 * per_exchange,
@@ -330,23 +339,28 @@ def main(argv: list[str]) -> int:
               f"{1000 * r['model_s'] / max(1, r['exchanges']):14.2f} "
               f"{1000 * r['s'] / max(1, r['exchanges']):7.2f}")
     print()
-    for k, (one, many) in enumerate(rounds, 1):
+    for k, ((one, many), probe) in enumerate(zip(rounds, probes, strict=True), 1):
         print(f"round {k}: verify --jobs 1 {one[0]:.1f} s wall, {one[1]:.1f} s CPU; --jobs "
               f"{args.jobs} {many[0]:.1f} s wall, {many[1]:.1f} s CPU: {one[0] / many[0]:.2f}x "
               f"faster at {many[1] / one[1]:.2f}x the CPU (others' load {one[2]:.2f}, "
-              f"{many[2]:.2f})")
+              f"{many[2]:.2f}); replay probe {probe:.0%}")
     print(f"medians: verify --jobs 1 {wall1:.1f} s wall, {cpu1:.1f} s CPU; --jobs {args.jobs} "
           f"{walln:.1f} s wall, {cpun:.1f} s CPU")
     print(f"this machine: two busy processes each run at {machine:.0%} of one alone, so two "
           f"workers can be at most {2 * machine:.2f}x faster than one, at >= {1 / machine:.2f}x "
           f"its CPU (others' load {quiet_machine.value:.2f})")
-    print(f"  with a replay as the work: {workload:.0%} of one alone, so at most "
-          f"{2 * workload:.2f}x faster, at >= {1 / workload:.2f}x the CPU (others' load "
-          f"{quiet_workload.value:.2f})")
+    print(f"  with a replay as the work (each round's probe; median): {workload:.0%} of one "
+          f"alone, so at most {2 * workload:.2f}x faster, at >= {1 / workload:.2f}x the CPU "
+          f"(others' load {max(probe_loads):.2f})")
     if args.jobs == 2:  # the probes run two processes
-        print(f"  so --jobs 2 reached {statistics.median(speedups) / (2 * workload):.0%} of "
-              f"that speed-up, at {statistics.median(cpu_ratios) * workload:.2f}x that CPU "
-              "(the probe and the rounds ran minutes apart: the host's drift is in this too)")
+        reached = [(one[0] / many[0]) / (2 * probe)
+                   for (one, many), probe in zip(rounds, probes, strict=True)]
+        over = [(many[1] / one[1]) * probe
+                for (one, many), probe in zip(rounds, probes, strict=True)]
+        print(f"  so --jobs 2 reached {', '.join(f'{r:.0%}' for r in reached)} of the speed-up "
+              f"its round's probe allowed (median {statistics.median(reached):.0%}), at "
+              f"{', '.join(f'{o:.2f}x' for o in over)} that CPU (median "
+              f"{statistics.median(over):.2f}x)")
     print(f"replay cost: {fixed:.3f} s per run + {1000 * per_exchange:.2f} s per 1,000 exchanges "
           f"(one worker, in process)")
     outside = sorted(r["outside_episodes_s"] for r in runs)
