@@ -232,6 +232,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.rounds < 1 or args.jobs < 2:
+        ap.error("--rounds must be at least 1 and --jobs at least 2")
     folders = replayable(args.cassettes)
     transcribed_dir = args.cassettes.parent / "transcribed"
     transcribed = sorted(p for p in transcribed_dir.glob("*") if (p / "run.json").is_file()) \
