@@ -50,6 +50,7 @@ from benchtargets import (  # noqa: E402
     HERE,
     OthersLoad,
     Target,
+    efficiency,
     parallel_efficiency,
     print_targets,
     use_root,
@@ -95,50 +96,33 @@ def timed_command(root: Path, args: list[str]) -> tuple[float, float, float]:
 def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
     """In this process (the measured checkout imported): replay each run with a timer around
     the model call; re-check each transcribed run."""
+    import vcr.stubs.httpx_stubs as stubs
+
     import benchmark.providers.openai_provider as oa
+    import benchmark.recording as recording
     from benchmark.recording import replay_run
 
     spent = {"model": 0.0, "episodes": 0.0, "playback": 0.0}
-    complete = oa.OpenAIModel.complete
 
-    def timed_complete(self, request):  # type: ignore[no-untyped-def]
-        t0 = time.perf_counter()
-        try:
-            return complete(self, request)
-        finally:
-            spent["model"] += time.perf_counter() - t0
+    def timing(key: str, fn: Any) -> Any:
+        """`fn`, adding its wall time to spent[key]."""
+        def timed(*args, **kwargs):  # type: ignore[no-untyped-def]
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[key] += time.perf_counter() - t0
+        return timed
 
-    oa.OpenAIModel.complete = timed_complete  # type: ignore[method-assign]
+    oa.OpenAIModel.complete = timing("model", oa.OpenAIModel.complete)  # type: ignore[method-assign]
     # Within the model call, vcrpy's stub from the live request to the played response
     # (its request conversion, hintbench's filter and match, the response it builds): the
     # playback's share. The rest is the SDK and httpx2 (and the provider's own few lines).
-    import vcr.stubs.httpx_stubs as stubs
-
-    vcr_request = stubs._vcr_request
-
-    def timed_vcr_request(*args, **kwargs):  # type: ignore[no-untyped-def]
-        t0 = time.perf_counter()
-        try:
-            return vcr_request(*args, **kwargs)
-        finally:
-            spent["playback"] += time.perf_counter() - t0
-
-    stubs._vcr_request = timed_vcr_request
+    stubs._vcr_request = timing("playback", stubs._vcr_request)
     # The episodes' share of a run, timed directly: what is left is the run's own fixed work
     # (reading and checking run.json, the claims, aggregation), free of the intercept's
     # confounding (runs differ in episodes per exchange and in hint cost per exchange).
-    import benchmark.recording as recording
-
-    run_jobs = recording._run_jobs
-
-    def timed_jobs(*args, **kwargs):  # type: ignore[no-untyped-def]
-        t0 = time.perf_counter()
-        try:
-            return run_jobs(*args, **kwargs)
-        finally:
-            spent["episodes"] += time.perf_counter() - t0
-
-    recording._run_jobs = timed_jobs
+    recording._run_jobs = timing("episodes", recording._run_jobs)
     replay_run(folders[0], out=None)  # warm: imports, SDK client, caches of the first run
     runs = []
     for folder in folders:
@@ -178,36 +162,13 @@ def _timed_replay(folder: str, ready: Any, go: Any, out: Any) -> None:
     out.put(time.perf_counter() - t0)
 
 
-def _replays_in(processes: int, folder: Path) -> float:
-    """The slowest wall time of `processes` children replaying `folder` at the same moment."""
-    import multiprocessing as mp
-
-    ctx = mp.get_context("spawn")
-    ready, out, go = ctx.Queue(), ctx.Queue(), ctx.Event()
-    kids = [ctx.Process(target=_timed_replay, args=(str(folder), ready, go, out))
-            for _ in range(processes)]
-    for kid in kids:
-        kid.start()
-    for _ in kids:
-        ready.get()
-    go.set()
-    times = [out.get() for _ in kids]
-    for kid in kids:
-        kid.join()
-    return max(times)
-
-
 def replay_efficiency(folder: Path, repeats: int = 3) -> float:
     """benchtargets.parallel_efficiency with a replay of `folder` as the work: how fast each of
     two processes replaying at once runs, as a fraction of one alone (alternating, the best of
     `repeats` each). A replay touches far more memory than the small probe, so it feels what
     two CPUs share (caches, memory bandwidth, a host's other tenants) more: this, not the probe,
     bounds what `--jobs 2` can gain."""
-    alone, pair = [], []
-    for _ in range(repeats):
-        alone.append(_replays_in(1, folder))
-        pair.append(_replays_in(2, folder))
-    return min(alone) / min(pair)
+    return efficiency(_timed_replay, (str(folder),), repeats)
 
 
 def fit(points: list[tuple[float, float]]) -> tuple[float, float]:

@@ -28,8 +28,10 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent.parent
 QUIET_LOAD = 0.5
@@ -195,13 +197,15 @@ def _timed_spin(n: int, ready: object, go: object, out: object) -> None:
     out.put(time.perf_counter() - t0)  # type: ignore[attr-defined]
 
 
-def _spin_in(processes: int, n: int) -> float:
-    """The slowest wall time of `processes` children running `_spin` at the same moment."""
+def slowest_in(processes: int, timed: Callable[..., None], args: tuple[Any, ...]) -> float:
+    """The slowest wall time of `processes` spawned children that each run
+    `timed(*args, ready, go, out)` (warm up, say ready, wait for `go`, put the work's wall time
+    on `out`), all started at the same moment. `timed` must be importable by name."""
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
     ready, out, go = ctx.Queue(), ctx.Queue(), ctx.Event()
-    kids = [ctx.Process(target=_timed_spin, args=(n, ready, go, out)) for _ in range(processes)]
+    kids = [ctx.Process(target=timed, args=(*args, ready, go, out)) for _ in range(processes)]
     for kid in kids:
         kid.start()
     for _ in kids:
@@ -213,18 +217,23 @@ def _spin_in(processes: int, n: int) -> float:
     return max(times)
 
 
+def efficiency(timed: Callable[..., None], args: tuple[Any, ...], repeats: int) -> float:
+    """How fast each of two processes doing `timed`'s work at once runs, as a fraction of one
+    alone: alternating, the best of `repeats` each (the host's speed drifts)."""
+    alone, pair = [], []
+    for _ in range(repeats):
+        alone.append(slowest_in(1, timed, args))
+        pair.append(slowest_in(2, timed, args))
+    return min(alone) / min(pair)
+
+
 def parallel_efficiency(n: int = 800, repeats: int = 5) -> float:
     """How fast each of two busy processes runs, as a fraction of one process alone: the same
-    work (`_spin`) timed in one process and in two at once, alternating, the best of `repeats`
-    each.
+    work (`_spin`) timed in one process and in two at once (`efficiency`).
 
     1.0 is two independent cores. Below that the machine's two CPUs share one core's resources
     (hyper-threads of one core, or a host that throttles): no `--jobs 2` can then be more than
     2x this figure faster than `--jobs 1`, and its CPU time grows by 1/this figure. Printed
     beside the `--jobs` targets so that a shortfall can be read against what the machine
     allows."""
-    alone, pair = [], []
-    for _ in range(repeats):  # alternating, the best of each: the host's speed drifts
-        alone.append(_spin_in(1, n))
-        pair.append(_spin_in(2, n))
-    return min(alone) / min(pair)
+    return efficiency(_timed_spin, (n,), repeats)
