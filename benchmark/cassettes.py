@@ -219,10 +219,14 @@ def _read_gz_streaming(path: Path, limit: int) -> bytes:
 
 def read_gz_json(path: Path, limit: int = MAX_CASSETTE_BYTES) -> Any:
     """Read gzip-compressed JSON with a size limit on the decompressed text."""
+    from benchmark.jsonio import JsonDepthError, loads_json
+
     data = read_gz(path, limit)
     try:
-        return json.loads(data.decode("utf-8"))
-    except (UnicodeError, ValueError, RecursionError) as exc:
+        return loads_json(data.decode("utf-8"), path)
+    except JsonDepthError as exc:
+        raise CassetteError(str(exc)) from None
+    except (UnicodeError, ValueError) as exc:
         raise CassetteError(f"{path}: not valid JSON ({exc})") from None
 
 
@@ -493,9 +497,13 @@ def request_image_digests(blob: Path) -> list[str]:
     raw = read_gz(blob)
     if IMAGE_REF.encode() not in raw:  # most exchanges carry no image: no need to parse
         return []
+    from benchmark.jsonio import JsonDepthError, loads_json
+
     try:
-        data = json.loads(raw.decode("utf-8"))
-    except (UnicodeError, ValueError, RecursionError) as exc:
+        data = loads_json(raw.decode("utf-8"), blob)
+    except JsonDepthError as exc:
+        raise CassetteError(str(exc)) from None
+    except (UnicodeError, ValueError) as exc:
         raise CassetteError(f"{blob}: not valid JSON ({exc})") from None
     request = data.get("request") if isinstance(data, dict) else None
     body = request.get("body") if isinstance(request, dict) else None

@@ -36,6 +36,7 @@ MAX_DECOMPRESSED_RUN_BYTES = 200_000_000  # the whole run, every gzip file decom
 MAX_EXCHANGES_PER_CASSETTE = 1_000  # far above any cap (1 + max_feedback <= 101)
 MAX_IMAGE_SIDE = 2_048  # pixels, checked in the PNG header before any image is decoded
 MAX_PROBLEM_BYTES = 5_000_000  # a problem file
+MAX_JSON_DEPTH = 100  # containers nested in one JSON document (hintbench writes at most ~10)
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,9 @@ LIMITS: tuple[Limit, ...] = (
           "verify, from each PNG's header, before it is decoded"),
     Limit("a recorded run", "MAX_PROBLEM_BYTES", f"{_n(MAX_PROBLEM_BYTES)} bytes",
           "verify and replay, per stored problem file"),
+    Limit("a recorded run", "MAX_JSON_DEPTH", f"{MAX_JSON_DEPTH} levels",
+          "verify, replay, check-submission and the site, as each JSON document of a run "
+          "(run.json, files.json, a cassette, an exchange, a transcript) is parsed"),
     Limit("a user's path", "MAX_PATHS_LINE_BYTES", f"{_n(MAX_PATHS_LINE_BYTES)} bytes",
           "check --paths-file, per line, before it is parsed (the line gets an error line)"),
     Limit("a user's path", "MAX_LITERAL_CHARS", f"{_n(MAX_LITERAL_CHARS)} characters",

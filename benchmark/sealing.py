@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.fileio import write_text_atomic
+from benchmark.jsonio import JsonDepthError, loads_json
 
 FILES_JSON = "files.json"
 VERIFICATION_JSON = "verification.json"
@@ -153,8 +154,8 @@ def read_verification(folder: Path) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = loads_json(path.read_text(encoding="utf-8"), path)
+    except (OSError, ValueError, JsonDepthError):
         return None
     return data if isinstance(data, dict) else None
 

@@ -19,7 +19,7 @@ import re
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["DUMMY_KEY", "REDACTED", "SECRET_ENV_VARS", "SECRET_PATTERNS", "find_secret",
+__all__ = ["DUMMY_KEY", "REDACTED", "SECRET_ENV_VARS", "SECRET_PATTERNS", "disguises", "find_secret",
            "json_strings", "redact_secrets", "register_secret"]
 
 SECRET_ENV_VARS = ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "GEMINI_API_KEY", "GOOGLE_API_KEY")
@@ -88,30 +88,36 @@ def _redact_node(node: Any) -> Any:
     return node
 
 
-# What keys look like. A key must not follow a letter or digit (so `hf_` inside a word and a
-# key-shaped tail of a longer token do not count); `\b` is not used, since after a JSON escape
-# such as `\n` the raw text has a letter right before the key.
-_START = r"(?<![A-Za-z0-9])"
+# What keys look like. A key must not follow a letter (so `hf_` or `sk-` inside a word does not
+# count); a digit before it does not protect it, since URL encoding puts one there (`%22sk-...`,
+# `Bearer%20sk-...`). `\b` is not used, since after a JSON escape such as `\n` the raw text
+# has a letter right before the key.
+_START = r"(?<![A-Za-z])"
 _PATTERNS: tuple[tuple[str, str], ...] = (
     ("an Anthropic key", _START + r"sk-ant-[A-Za-z0-9_-]{20,}"),
     ("an OpenAI key", _START + r"sk-(?!ant-)(?:proj-|svcacct-|admin-)?[A-Za-z0-9_-]{20,}"),
     ("a Google API key", _START + r"AIza[0-9A-Za-z_-]{30,}"),
     ("an AWS access key", _START + r"(?:AKIA|ASIA)[0-9A-Z]{16}(?![0-9A-Za-z])"),
     ("a GitHub token", _START + r"(?:gh[pousr]_[A-Za-z0-9]{36,}|github_pat_[A-Za-z0-9_]{22,})"),
-    ("a Hugging Face token", r"(?<![A-Za-z0-9_])hf_[A-Za-z0-9]{30,}"),
+    ("a Hugging Face token", r"(?<![A-Za-z_])hf_[A-Za-z0-9]{30,}"),
     # The dummy key that replays and local servers get is not a secret, echoed or not.
     ("a bearer token", _START + r"(?i:bearer)\s+(?!" + re.escape(DUMMY_KEY)
      + r"(?![A-Za-z0-9._~+/=-]))[A-Za-z0-9._~+/=-]{16,}"),
     ("a cookie", _START + r"(?i:(?:set-)?cookie)[\"']?\s*[:=]\s*[\"']?[^\s\"']{4,}"),
     ("an API-key header", r"[\"'](?i:authorization|x-api-key|x-goog-api-key)[\"']\s*:"),
-    ("a key in a URL", r"[?&]key=[A-Za-z0-9_-]{8,}"),
+    # A query parameter that carries a key (`?key=`, `&api_key=`, `?access_token=` ...), but
+    # not one hintbench itself redacted or the dummy key.
+    ("a key in a URL", r"[?&;](?i:key|api[_-]?key|access[_-]?token|token|auth|secret|password)"
+     r"=(?!(?:" + REDACTED + "|" + re.escape(DUMMY_KEY) + r")(?![A-Za-z0-9_.~%+/=-]))"
+     r"[A-Za-z0-9_.~%+/=-]{8,}"),
 )
 SECRET_PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = tuple(
     (what, re.compile(pattern)) for what, pattern in _PATTERNS)
 # Every secret above starts with one of these (case aside), and a key hidden behind a JSON
 # escape shows one of them raw, or a \u escape: one cheap scan decides whether to look closer.
 _CANDIDATE = re.compile(r"(?i)sk-|aiza|akia|asia|gh[pousr]_|github_pat_|hf_|bearer|cookie"
-                        r"|authorization|x-api-key|x-goog-api-key|key=|\\u")
+                        r"|authorization|x-api-key|x-goog-api-key|key=|token=|auth=|secret="
+                        r"|password=|\\u")
 
 
 # The same candidates as plain lower-case strings: on text whose characters are all below
@@ -124,7 +130,7 @@ _CANDIDATE = re.compile(r"(?i)sk-|aiza|akia|asia|gh[pousr]_|github_pat_|hf_|bear
 # match 'i' and U+212A 'K' match 'k').
 _CANDIDATE_TOKENS = ("sk-", "aiza", "akia", "asia", "ghp_", "gho_", "ghu_", "ghs_", "ghr_",
                      "github_pat_", "hf_", "bearer", "cookie", "authorization", "x-api-key",
-                     "x-goog-api-key", "key=", "\\u")
+                     "x-goog-api-key", "key=", "token=", "auth=", "secret=", "password=", "\\u")
 
 
 def _is_latin1(text: str) -> bool:
@@ -145,14 +151,52 @@ def may_hide_a_secret(raw: str) -> bool:
 
 
 def find_secret(text: str) -> tuple[str, str] | None:
-    """(what it looks like, the match) of the first secret-looking text, or None."""
-    if not may_hide_a_secret(text):
-        return None
-    for what, pattern in SECRET_PATTERNS:
-        m = pattern.search(text)
-        if m:
-            return what, m.group(0)
+    """(what it looks like, the match) of the first secret-looking text, or None.
+
+    The text is searched as it is and, where they differ, in the forms a key can be disguised
+    in (`disguises`): with invisible characters removed and with URL encoding undone."""
+    for view in disguises(text):
+        if not may_hide_a_secret(view):
+            continue
+        for what, pattern in SECRET_PATTERNS:
+            m = pattern.search(view)
+            if m:
+                return what, m.group(0)
     return None
+
+
+# Characters that show as nothing: zero-width spaces and joiners, the word joiner and the
+# invisible operators, the BOM, the soft hyphen, the Mongolian vowel separator, the combining
+# grapheme joiner, bidirectional marks and controls, the Hangul fillers, the variation
+# selectors and the tag characters. A key split by one of them reads as one key to a human
+# (and to many tools that strip them), so the scan reads it so too.
+_INVISIBLE = re.compile("[\u00ad\u034f\u061c\u115f\u1160\u17b4\u17b5\u180b-\u180f"
+                        "\u200b-\u200f\u202a-\u202e\u2060-\u206f\u3164\ufe00-\ufe0f"
+                        "\ufeff\uffa0\U000e0000-\U000e007f]")
+_MAX_UNQUOTE_ROUNDS = 3  # %2522 -> %22 -> ": deeper encodings are not what a cassette holds
+
+
+def disguises(text: str) -> list[str]:
+    """`text`, then each different form of it with invisible characters removed and URL
+    encoding undone (`%22sk-...`, `Bearer%20sk-...`, `key%3D...`, `+` for a space), repeated
+    a few rounds so that an encoded invisible character (`%E2%80%8B`) goes too."""
+    from urllib.parse import unquote_plus
+
+    views = [text]
+    current = text
+    for _ in range(_MAX_UNQUOTE_ROUNDS):
+        changed = current
+        if not changed.isascii():
+            changed = _INVISIBLE.sub("", changed)
+        if "%" in changed or "+" in changed:
+            changed = unquote_plus(changed)
+            if not changed.isascii():
+                changed = _INVISIBLE.sub("", changed)
+        if changed == current:
+            break
+        views.append(changed)
+        current = changed
+    return views
 
 
 _MAX_DEPTH = 8  # JSON inside a JSON string inside ...: deeper than any exchange

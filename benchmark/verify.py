@@ -25,6 +25,7 @@ from typing import Any
 from benchmark import BENCHMARK_VERSION, __version__
 from benchmark.errors import BadInputError, CheckFailedError, HintbenchError
 from benchmark.fileio import write_text_atomic
+from benchmark.jsonio import JsonDepthError, loads_json
 from benchmark.limits import (
     MAX_BODY_BYTES,
     MAX_DECOMPRESSED_BYTES,
@@ -90,10 +91,12 @@ def check_files(folder: Path) -> None:
         _fail(run, f"no {FILES_JSON}: the run was not sealed (finish it with `hintbench record "
               "... --resume`)")
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = loads_json(path.read_text(encoding="utf-8"), FILES_JSON)
         entries = doc["files"]
         assert isinstance(entries, list)
-    except (ValueError, KeyError, AssertionError, UnicodeDecodeError):
+    except JsonDepthError as exc:
+        _fail(run, str(exc))
+    except (ValueError, KeyError, AssertionError, UnicodeDecodeError, TypeError):
         _fail(run, f"{FILES_JSON} is not a valid file list")
     seen: set[str] = set()
     for e in entries:
@@ -171,16 +174,19 @@ def check_bodies(folder: Path) -> None:
 
 
 def scan_secrets(folder: Path) -> None:
-    """Look for what keys look like (`secrets.find_secret`) in every file: in its raw text and,
-    for JSON, in every decoded string (and in JSON held inside a string), so that no escape
-    hides a key."""
+    """Look for what keys look like (`secrets.find_secret`) in every file: in its raw text
+    (read as UTF-8 too where it is not ASCII, so that an invisible character splitting a key
+    is seen as one) and, for JSON, in every decoded string (and in JSON held inside a string),
+    so that no escape hides a key. `find_secret` also undoes URL encoding and drops invisible
+    characters."""
     from benchmark.secrets import find_secret, json_strings, may_hide_a_secret
 
     for rel, text in _texts(folder):
-        found = find_secret(text)
+        utf8 = None if text.isascii() else text.encode("latin-1").decode("utf-8", "replace")
+        found = find_secret(text) or (find_secret(utf8) if utf8 is not None else None)
         if found is None and rel.endswith((".json", ".json.gz")) and may_hide_a_secret(text):
             try:
-                doc = json.loads(text.encode("latin-1").decode("utf-8", "replace"))
+                doc = json.loads(utf8 if utf8 is not None else text)
             except (ValueError, RecursionError):
                 doc = None
             for piece in json_strings(doc) if doc is not None else ():
@@ -295,8 +301,8 @@ def is_local_run_dir(folder: Path) -> bool:
     try:
         if path.stat().st_size > MAX_FILE_BYTES:
             return False
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        doc = loads_json(path.read_text(encoding="utf-8"), path)
+    except (OSError, ValueError, JsonDepthError):
         return False
     return isinstance(doc, dict) and doc.get("kind") == "hintbench-run" \
         and "recording" not in doc
@@ -330,7 +336,6 @@ def verify_run(folder: Path, *, jobs: int = 1, out: Path | None = None) -> dict[
 
 def _verify_run(folder: Path, *, jobs: int, out: Path | None) -> dict[str, Any]:
     from benchmark.recording import replay_run
-    from benchmark.runs.rundir import read_json
     from benchmark.sealing import run_hash
 
     run = folder.name
@@ -341,9 +346,10 @@ def _verify_run(folder: Path, *, jobs: int, out: Path | None) -> dict[str, Any]:
     if (folder / "run.json").stat().st_size > MAX_FILE_BYTES:
         _fail(run, "run.json is too large")
     try:
-        doc = read_json(folder / "run.json")
-    except Exception as exc:  # noqa: BLE001
-        _fail(run, str(exc))
+        doc = loads_json((folder / "run.json").read_text(encoding="utf-8"), "run.json")
+    except Exception as exc:  # noqa: BLE001 - unreadable, not UTF-8, not JSON, too deep
+        _fail(run, f"run.json: cannot read ({exc})" if not isinstance(exc, JsonDepthError)
+              else str(exc))
     if not isinstance(doc, dict):
         _fail(run, "run.json is not an object")
     check_schema(folder, doc)

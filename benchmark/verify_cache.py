@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.fileio import write_text_atomic
+from benchmark.jsonio import JsonDepthError, loads_json
 
 SCHEMA_VERSION = 1
 _SKIPPED_DIRS = frozenset({"__pycache__"})
@@ -103,8 +104,8 @@ def lookup(folder: Path, doc: dict[str, Any]) -> Entry | None:
     key = cache_key(folder, doc)
     where = _entry_dir(key)
     try:
-        record = json.loads((where / "entry.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        record = loads_json((where / "entry.json").read_text(encoding="utf-8"), where)
+    except (OSError, ValueError, JsonDepthError):
         return None
     if not isinstance(record, dict) or record.get("key") != key:
         return None
@@ -132,8 +133,8 @@ def rechecked(folder: Path, key: str) -> bool:
     """True when a site build re-checked exactly these files under exactly this hintbench
     (`key` from `recheck_key`) and they passed."""
     try:
-        record = json.loads(_recheck_file(folder).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        record = loads_json(_recheck_file(folder).read_text(encoding="utf-8"), folder)
+    except (OSError, ValueError, JsonDepthError):
         return False
     return isinstance(record, dict) and record.get("key") == key
 
@@ -165,8 +166,9 @@ def store(folder: Path, doc: dict[str, Any], record: dict[str, Any], replay: Pat
     key = cache_key(folder, doc)
     for old in sorted((cache_dir() / "verified").glob("*/entry.json")):
         try:
-            same = json.loads(old.read_text(encoding="utf-8")).get("run_id") == record.get("run_id")
-        except (OSError, ValueError, AttributeError):
+            same = loads_json(old.read_text(encoding="utf-8"), old).get("run_id") \
+                == record.get("run_id")
+        except (OSError, ValueError, AttributeError, JsonDepthError):
             same = False
         if same and old.parent.name != key:
             shutil.rmtree(old.parent, ignore_errors=True)

@@ -5,10 +5,14 @@ one 400. A recorder (`record_run` with `jobs=2`, in a process of its own) is kil
 times: some rounds SIGKILL only its parent process, others the whole process group; each kill
 is followed by `--resume` (a new recorder with resume=True). Kill times under load are not
 reproducible, so only invariants are asserted:
-* after a parent-only kill, every worker that existed before it is gone within 5 s;
+* every planned kill happened: the recorder was still running and died of the SIGKILL;
+* after a parent-only kill, every worker that existed before it is gone;
+* the episode that got the 400 ended `error` and was recorded again on resume (its trial file);
 * at the end the run is complete with every episode exactly once, `verify` passes (so nothing
   unreferenced, no `.tmp` file, was sealed), and no file is left that the run does not use.
-Linux only (it reads /proc); capped at 120 s.
+Linux only (it reads /proc). No wall-clock cap: a loaded machine is slow, not wrong. The test
+fails only when recording stalls (no new episode for STALL_S seconds) or a worker outlives a
+killed parent for WORKER_EXIT_S seconds; CI's job timeout bounds it from outside.
 """
 
 from __future__ import annotations
@@ -28,7 +32,8 @@ from benchmark.providers.baseline_server import BaselineServer, FaultConfig, Htt
 from benchmark.verify import verify_run
 
 ROOT = Path(__file__).resolve().parents[1]
-CAP_S = 120
+STALL_S = 300  # no new episode for this long: the recording is stuck, not slow
+WORKER_EXIT_S = 60  # a worker's parent watch polls every 0.2 s; this allows for a loaded host
 RECORDER = """
 import sys
 sys.path.insert(0, sys.argv[1])
@@ -78,13 +83,48 @@ def _episodes(run_json: Path) -> int:
         return 0
 
 
+def _outcomes(run_json: Path) -> dict[tuple[str, int], str]:
+    doc = json.loads(run_json.read_text())
+    return {(e["problem"], e["trial"]): e["outcome"] for e in doc["episodes"]}
+
+
+class Progress:
+    """Fails the test when no new episode reaches run.json for STALL_S seconds."""
+
+    def __init__(self, run_json: Path):
+        self.run_json = run_json
+        self.count = _episodes(run_json)
+        self.at = time.monotonic()
+
+    def check(self, what: str) -> None:
+        count = _episodes(self.run_json)
+        if count != self.count:
+            self.count, self.at = count, time.monotonic()
+        elif time.monotonic() - self.at > STALL_S:
+            pytest.fail(f"{what}: no new episode for {STALL_S} s (stuck at {count})")
+
+
+def _problem_of_prompt(body: bytes) -> str | None:
+    """The random problem a chat request is about: its obstacle lines are in every prompt."""
+    from benchmark.problems.suites import load_suite
+    from benchmark.prompts.render import format_polygon
+
+    text = json.loads(body)["messages"][-1]["content"]
+    for p in load_suite("random"):
+        lines = "\n".join(f"Obstacle {i}: {format_polygon(o)}"
+                          for i, o in enumerate(p.obstacles, 1))
+        if lines + "\n" in text:
+            return p.id
+    return None
+
+
 def test_kills_and_resumes_under_faults_lose_and_duplicate_nothing(tmp_path):
-    started = time.monotonic()
-    four_hundreds = {"sent": 0}
+    four_hundred: dict[str, object] = {"sent": 0, "problem": None}
 
     def one_400(reply: ModelReply, ctx) -> ModelReply:  # type: ignore[no-untyped-def]
-        four_hundreds["sent"] += 1
-        if four_hundreds["sent"] == 7:
+        four_hundred["sent"] = int(four_hundred["sent"]) + 1  # type: ignore[call-overload]
+        if four_hundred["sent"] == 7:
+            four_hundred["problem"] = _problem_of_prompt(ctx.body)
             raise HttpError(400, "Bad request (one injected 400).")
         return reply
 
@@ -101,36 +141,56 @@ def test_kills_and_resumes_under_faults_lose_and_duplicate_nothing(tmp_path):
 
         for round_, how in enumerate(("parent", "group", "parent", "group")):
             proc = recorder(resume=round_ > 0)
-            goal = _episodes(run_json) + 12
+            progress = Progress(run_json)
+            goal = progress.count + 12
             workers: set[int] = set()
-            while time.monotonic() - started < CAP_S - 40 and proc.poll() is None:
+            while proc.poll() is None:
                 workers |= _children(proc.pid)
                 if _episodes(run_json) >= goal and workers:
                     break
+                progress.check(f"round {round_}")
                 time.sleep(0.05)
-            if proc.poll() is not None:  # finished before the kill: nothing more to try
-                break
+            assert proc.poll() is None, (
+                f"round {round_}: the recorder exited ({proc.returncode}) before its planned "
+                f"kill: {proc.communicate()[1].decode()[-2000:]}")
             if how == "parent":
                 os.kill(proc.pid, signal.SIGKILL)
             else:
                 os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-            deadline = time.monotonic() + 5
+            assert proc.wait() == -signal.SIGKILL, f"round {round_}: not killed by the SIGKILL"
+            proc.stdout.close()  # type: ignore[union-attr]
+            proc.stderr.close()  # type: ignore[union-attr]
+            assert workers, f"round {round_}: no worker was seen before the kill"
+            deadline = time.monotonic() + WORKER_EXIT_S
             while any(_alive(w) for w in workers) and time.monotonic() < deadline:
                 time.sleep(0.05)
             survivors = [w for w in workers if _alive(w)]
             assert not survivors, f"round {round_} ({how}): workers {survivors} outlived the parent"
             assert json.loads(run_json.read_text())["status"] == "incomplete"
+            if round_ == 0:  # the 400 came with the 7th reply, long before 12 episodes
+                assert four_hundred["problem"] is not None
+                errored = (str(four_hundred["problem"]), 0)
+                assert _outcomes(run_json)[errored] == "error"
 
         final = recorder(resume=True)
-        _, err = final.communicate(timeout=max(10, CAP_S - (time.monotonic() - started)))
+        progress = Progress(run_json)
+        while final.poll() is None:
+            progress.check("the final resume")
+            time.sleep(0.2)
+        err = final.stderr.read()  # type: ignore[union-attr]
+        final.stdout.close()  # type: ignore[union-attr]
+        final.stderr.close()  # type: ignore[union-attr]
         assert final.returncode == 0, err.decode()[-3000:]
     doc = json.loads(run_json.read_text())
     keys = [(e["problem"], e["trial"]) for e in doc["episodes"]]
     assert doc["status"] == "complete" and len(keys) == len(set(keys)) == 100
-    assert four_hundreds["sent"] >= 7  # the 400 was sent, and its episode resumed
+    # The episode that got the 400 was recorded again on resume: its trial file now holds a
+    # finished episode whose first proposal got a reply.
+    assert _outcomes(run_json)[errored] in ("success", "failure")
+    trial = json.loads((tmp_path / "runs" / "chaos" / "episodes" / errored[0]
+                        / "trial-0.json").read_text())
+    assert trial["outcome"] in ("success", "failure") and trial["turns"][0]["response"]
     folder = run_json.parent
     assert not list(folder.rglob("*.tmp"))
     result = verify_run(folder)  # refuses any unreferenced or unlisted file
     assert result["episodes"] == 100
-    assert time.monotonic() - started < CAP_S

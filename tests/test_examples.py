@@ -71,9 +71,26 @@ def _wait_for_port(port: str, proc: subprocess.Popen, timeout_s: float = 20) -> 
 
 @pytest.fixture(scope="module")
 def sandbox(tmp_path_factory) -> Path:
+    """The project folder: a git checkout whose branch `submission` adds the small run to
+    `main` (what `check-submission`'s example checks), with that run as its only one."""
     folder = tmp_path_factory.mktemp("project")
+    (folder / "README.md").write_text("a project\n")
+    env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@example.invalid",
+           "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@example.invalid"}
+
+    def git(*args: str) -> None:
+        if shutil.which("git"):
+            subprocess.run(["git", "-C", str(folder), *args], check=True, capture_output=True,
+                           env=env)
+
+    git("init", "-q", "-b", "main")
+    git("add", "-A")
+    git("commit", "-q", "-m", "base")
+    git("checkout", "-q", "-b", "submission")
     shutil.copytree(ROOT / "cassettes" / SMALL_RUN, folder / "cassettes" / SMALL_RUN)
     (folder / "cassettes" / SMALL_RUN / "verification.json").unlink(missing_ok=True)
+    git("add", "-A")
+    git("commit", "-q", "-m", "a new run")
     return folder
 
 

@@ -166,19 +166,39 @@ PLANTED = [
     ('{"Authorization": "x"}', "an API-key header"),
     ("https://x.example/v1?key=" + "k" * 20, "a key in a URL"),
     ("\\u0073k-proj-" + "Ab3" * 10, "an OpenAI key"),  # escaped in the JSON text itself
+    # After a digit, and behind URL encoding: a quote (%22), a space (%20), an equals sign (%3D).
+    ("v2" + KEYS["openai"], "an OpenAI key"),
+    ("%22" + KEYS["openai"], "an OpenAI key"),
+    ("Bearer%20" + KEYS["openai"], "an OpenAI key"),
+    ("Authorization%3A%20Bearer%20" + "t0k3n" * 5, "a bearer token"),
+    ("token%3D" + KEYS["anthropic"], "an Anthropic key"),
+    ("%2522" + KEYS["google"], "a Google API key"),  # encoded twice
+    # In a URL's query string.
+    ("https://x.example/v1/models?api_key=" + "k9" * 10, "a key in a URL"),
+    ("https://x.example/v1?alt=json&access_token=" + "ya29." + "x" * 20, "a key in a URL"),
+    # Split by characters that show as nothing.
+    ("sk-abcdefghij\u200bklmnopqrstuvwx", "an OpenAI key"),
+    ("s\u200bk-proj-" + "Ab3" * 10, "an OpenAI key"),
+    ("AKIA\u2060IOSFODNN7EXAMPLE", "an AWS access key"),
+    ("ghp_" + "a1B2" * 5 + "\u00ad" + "a1B2" * 5, "a GitHub token"),
+    ("sk-abcdefghij%E2%80%8Bklmnopqrstuvwx", "an OpenAI key"),
+    ("AIza" + "Qw7-" * 4 + "\ufeff" + "Qw7-" * 5, "a Google API key"),
 ]
 
 
-def _plant(folder: Path, text: str, *, raw: bool = False) -> None:
-    """Put `text` into the first response of the run, reseal: a consistent, malicious run."""
+def _plant(folder: Path, text: str, *, raw: bool = False, utf8: bool = False) -> None:
+    """Put `text` into the first response of the run, reseal: a consistent, malicious run.
+    `utf8`: the response body keeps non-ASCII characters as raw UTF-8, not as JSON escapes."""
     cassette = folder / "easy" / "trial-0.json.gz"
     refs = json.loads(gzip.decompress(cassette.read_bytes()))["interactions"]
     blob = folder / "interactions" / f"{refs[0]}.json.gz"
     data = json.loads(gzip.decompress(blob.read_bytes()))
     body = json.loads(data["response"]["body"]["string"])
     body["choices"][0]["message"]["content"] = text + " " + body["choices"][0]["message"]["content"]
-    data["response"]["body"]["string"] = json.dumps(body)
+    data["response"]["body"]["string"] = json.dumps(body, ensure_ascii=not utf8)
     blob_text = canonical_json(data)
+    if utf8:
+        blob_text = json.dumps(data, ensure_ascii=False, sort_keys=True, separators=(",", ":"))
     if raw:  # write the escape sequence itself into the stored JSON text
         blob_text = blob_text.replace("\\\\u0073k-", "\\u0073k-")
     encoded = blob_text.encode("utf-8")
@@ -217,6 +237,21 @@ def test_every_planted_secret_variant_is_refused_with_its_label(run, secret, lab
         verify_run(run)
 
 
+INVISIBLE = [p for p in PLANTED if any(c in p[0] for c in "\u200b\u2060\u00ad\ufeff")]
+
+
+@pytest.mark.parametrize(("secret", "label"), INVISIBLE,
+                         ids=[f"raw{i}" for i in range(len(INVISIBLE))])
+def test_a_key_split_by_an_invisible_character_in_raw_utf8_is_refused(run, secret, label):
+    """The same keys with the invisible character stored as UTF-8 bytes, not as an escape."""
+    _plant(run, secret, utf8=True)
+    blob_bytes = b"".join(gzip.decompress(p.read_bytes())
+                          for p in (run / "interactions").glob("*.json.gz"))
+    assert secret.encode("utf-8") in blob_bytes  # stored raw, so the raw text is split
+    with pytest.raises(VerifyError, match=f"looks like {label}"):
+        verify_run(run)
+
+
 @pytest.mark.parametrize("text", [
     "the shelf_" + "a" * 40,  # hf_ inside a word
     "AKIA is a prefix of AWS keys, like AKIAEXAMPLE",  # AKIA in prose
@@ -224,18 +259,26 @@ def test_every_planted_secret_variant_is_refused_with_its_label(run, secret, lab
     "Authorization: Bearer " + DUMMY_KEY,
     "task-runner",  # "sk-" inside a word
     "desk-" + "a" * 30,
+    "https://x.example/v1?key=REDACTED",  # what hintbench's own redaction leaves
+    "https://x.example/v1?token=" + DUMMY_KEY,
+    "100% of 20+ problems solved",  # URL decoding ordinary text finds nothing in it
 ])
 def test_ordinary_text_is_not_taken_for_a_secret(text):
     assert find_secret(text) is None
 
 
 def test_the_fast_candidate_scan_finds_every_planted_variant_and_its_case_changes():
-    from benchmark.secrets import _CANDIDATE, may_hide_a_secret
+    """In the form the key is disguised in, or once `disguises` has undone it (a key split by
+    an invisible character shows no candidate until the character is gone)."""
+    from benchmark.secrets import _CANDIDATE, disguises, may_hide_a_secret
 
     for secret, _ in PLANTED:
         for text in (secret, secret.upper(), secret.lower(), secret.swapcase(),
                      "x" + secret + "y", "é " + secret):
-            assert may_hide_a_secret(text) == (_CANDIDATE.search(text) is not None) is True
+            views = disguises(text)
+            assert any(may_hide_a_secret(v) for v in views), text
+            for view in views:
+                assert may_hide_a_secret(view) == (_CANDIDATE.search(view) is not None)
 
 
 def test_no_latin1_character_folds_to_ascii_so_latin1_text_takes_the_fast_scan():
@@ -690,3 +733,94 @@ def test_reading_a_gzip_file_in_one_call_answers_as_the_streaming_reader(packed,
             return ("refused", "larger than" in str(exc))
 
     assert outcome(read_gz) == outcome(_read_gz_streaming)
+
+
+# --- a document nested too deeply gets one error line naming its file -------------------------
+
+DEEP = "[" * 200_000 + "]" * 200_000
+
+
+def _plant_deep(folder: Path, where: str) -> str:
+    """Replace one of the run's JSON documents by DEEP and reseal; returns the file's name."""
+    cassette = folder / "easy" / "trial-0.json.gz"
+    if where == "run.json":
+        (folder / "run.json").write_text(DEEP)
+        name = "run.json"
+    elif where == "trial":
+        cassette.write_bytes(gzip.compress(DEEP.encode()))
+        name = "trial-0.json.gz"
+    else:  # an interaction blob: one the first episode's cassette lists
+        refs = json.loads(gzip.decompress(cassette.read_bytes()))["interactions"]
+        blob = folder / "interactions" / f"{refs[0]}.json.gz"
+        blob.write_bytes(gzip.compress(DEEP.encode()))
+        name = blob.name
+    seal_run(folder)
+    return name
+
+
+def _one_error_line(code: int, err: str, name: str) -> None:
+    assert code != 0
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err[-2000:]
+    assert name in lines[0]
+
+
+@pytest.fixture(scope="module")
+def recorded_text(tmp_path_factory) -> Path:
+    """A run without image hints: every exchange can be replaced without orphaning an image."""
+    tmp = tmp_path_factory.mktemp("hostile-text")
+    with BaselineServer() as server:
+        record(tmp, cfg(problems=("easy",)), server.start(), run_id="good")
+    return tmp / "cassettes" / "good"
+
+
+@pytest.fixture
+def text_run(recorded_text, tmp_path) -> Path:
+    import shutil
+
+    copy = tmp_path / "good"
+    shutil.copytree(recorded_text, copy)
+    (copy / "verification.json").unlink(missing_ok=True)
+    return copy
+
+
+@pytest.mark.parametrize("where", ["run.json", "trial", "interaction"])
+@pytest.mark.parametrize("command", ["verify", "replay", "site"])
+def test_a_deeply_nested_document_gets_one_error_line_naming_the_file(text_run, tmp_path, capsys,
+                                                                       where, command):
+    run = text_run
+    name = _plant_deep(run, where)
+    args = {"verify": ["verify", str(run)],
+            "replay": ["replay", str(run), "--out", str(tmp_path / "replayed"), "--quiet"],
+            "site": ["site", "build", "--runs", str(run), "--out", str(tmp_path / "_site"),
+                     "--quiet"]}[command]
+    code, _, err = run_cli(capsys, *args)
+    _one_error_line(code, err, name)
+
+
+@pytest.mark.parametrize("where", ["run.json", "trial", "interaction"])
+def test_check_submission_names_the_deeply_nested_file(text_run, tmp_path, capsys, where):
+    import shutil as sh
+
+    run = text_run
+    repo = tmp_path / "repo"
+    (repo / "cassettes").mkdir(parents=True)
+    (repo / "README.md").write_text("base\n")
+
+    def git(*args: str) -> None:
+        subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True)
+
+    git("init", "-q", "-b", "main")
+    git("config", "user.email", "t@example.invalid")
+    git("config", "user.name", "t")
+    git("add", "-A")
+    git("commit", "-q", "-m", "base")
+    git("checkout", "-q", "-b", "submission")
+    folder = repo / "cassettes" / "good"
+    sh.copytree(run, folder)
+    name = _plant_deep(folder, where)
+    git("add", "-A")
+    git("commit", "-q", "-m", "submission")
+    code, _, err = run_cli(capsys, "check-submission", "--base", "main", "--repo", str(repo))
+    _one_error_line(code, err, name)

@@ -1,8 +1,9 @@
-# Pull requests (a new run under cassettes/ is a pull request) run the README's test command,
-# which verifies every recorded run offline and runs the README's main command in a fresh
-# environment. Pushes to main also build the site with the README's main command and publish
-# it to GitHub Pages. Every step calls only the README's two commands, so running .ci/run
-# locally proves what CI will do.
+# Pull requests run the README's test command, which verifies every recorded run offline and
+# runs the README's main command in a fresh environment, with the pull request's own code: that
+# tests a code change. A submission (a pull request that adds cassettes/<run-id>/ folders) is
+# judged by submission.yml instead, with the base branch's code. Pushes to main also build the
+# site with the README's main command and publish it to GitHub Pages. Every step calls only the
+# README's two commands, so running .ci/run locally proves what CI will do.
 name: ci
 on:
   pull_request:
@@ -13,6 +14,9 @@ permissions:
 jobs:
   test:
     runs-on: ubuntu-latest
+    # A generous bound from outside: no test has a wall-clock cap of its own (the chaos test
+    # fails only when recording stalls), so a slow runner is slow, not failed.
+    timeout-minutes: 60
     steps:
       - uses: actions/checkout@v4
       - uses: actions/setup-python@v5

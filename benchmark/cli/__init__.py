@@ -38,6 +38,7 @@ def _register() -> None:
         serve_cmd,
         site_cmd,
         solve_cmd,
+        submission_cmd,
     )
 
     cli.add_command(problems_cmd.problems)
@@ -49,6 +50,7 @@ def _register() -> None:
     cli.add_command(record_cmd.replay)
     cli.add_command(record_cmd.show_cassette)
     cli.add_command(record_cmd.verify)
+    cli.add_command(submission_cmd.check_submission)
     cli.add_command(serve_cmd.serve_baseline)
     cli.add_command(finetune_cmd.finetune_data)
     cli.add_command(paper_cmd.paper_tables)

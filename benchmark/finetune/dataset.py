@@ -48,6 +48,7 @@ from benchmark.checker import check_path
 from benchmark.errors import BadInputError, PlannerError
 from benchmark.geometry.numbers import format_decimal, round_half_even
 from benchmark.geometry.polygon import Point
+from benchmark.jsonio import JsonDepthError, loads_json
 from benchmark.planner import path_length, solve
 from benchmark.problems import generator
 from benchmark.problems.io import dump_problem
@@ -396,8 +397,8 @@ def dataset_reference(folder: str | Path) -> dict[str, str]:
     path = Path(folder) / MANIFEST
     try:
         raw = path.read_bytes()
-        doc = json.loads(raw.decode("utf-8"))
-    except (OSError, ValueError) as exc:
+        doc = loads_json(raw.decode("utf-8"), path)
+    except (OSError, ValueError, JsonDepthError) as exc:
         raise BadInputError(f"--fine-tuned-on {folder}: cannot read {MANIFEST} ({exc})") from None
     if not isinstance(doc, dict) or doc.get("kind") != DATASET_KIND or not isinstance(
             doc.get("name"), str):

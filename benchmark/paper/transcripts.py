@@ -28,7 +28,6 @@ re-check again from the stored paths, which is how `site build` earns the run it
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -40,6 +39,7 @@ from benchmark.checker import check_path
 from benchmark.checker.verdict import Verdict
 from benchmark.geometry.numbers import format_decimal, format_exact, to_fraction
 from benchmark.geometry.polygon import Point
+from benchmark.jsonio import JsonDepthError, loads_json
 from benchmark.problems.model import Problem
 
 KIND = "transcribed"
@@ -296,7 +296,9 @@ def load_jsonl(path: Path) -> list[dict[str, Any]]:
     for i, raw in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
         if raw.strip():
             try:
-                out.append(json.loads(raw))
+                out.append(loads_json(raw, f"{path}:{i}"))
+            except JsonDepthError as exc:
+                raise TranscriptError(str(exc)) from None
             except ValueError as exc:
                 raise TranscriptError(f"{path}:{i}: not JSON ({exc})") from None
     return out

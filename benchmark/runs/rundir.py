@@ -15,6 +15,7 @@ from typing import Any
 
 from benchmark.errors import BadInputError
 from benchmark.fileio import write_text_atomic
+from benchmark.jsonio import loads_json, read_json_file
 from benchmark.problems.model import Problem
 from benchmark.problems.suites import load_suite, resolve_problem
 from benchmark.runs.config import RunConfig
@@ -52,10 +53,8 @@ def dumps(data: Any) -> str:
 
 
 def read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise BadInputError(f"{path}: cannot read ({exc})") from None
+    """A JSON file's document; a failure (nesting too deep included) is one BadInputError."""
+    return read_json_file(path)
 
 
 @dataclass
@@ -97,8 +96,8 @@ class RunDir:
         if not p.exists():
             return None
         try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            data = loads_json(p.read_text(encoding="utf-8"), p)
+        except (OSError, ValueError, BadInputError):
             return None
         if data.get("outcome") in ("success", "failure"):
             return data["summary"]

@@ -26,13 +26,13 @@ given is dropped (the recorded run stands for it). No symbolic link inside a run
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from benchmark.errors import BadInputError, HintbenchError
+from benchmark.jsonio import JsonDepthError, loads_json, read_json_file
 
 __all__ = ["RunSource", "find_run_paths", "collect_runs"]
 
@@ -64,10 +64,7 @@ def _read(path: Path) -> dict[str, Any]:
     run_json = path / "run.json"
     if run_json.is_symlink():
         raise BadInputError(f"{run_json} is a symbolic link; a run holds regular files only")
-    try:
-        data = json.loads(run_json.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise BadInputError(f"{run_json}: cannot read ({exc})") from None
+    data = read_json_file(run_json)
     if not isinstance(data, dict) or data.get("kind") != "hintbench-run":
         raise BadInputError(f"{run_json} is not a hintbench run")
     return data
@@ -114,7 +111,9 @@ def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
         p = path / "episodes" / str(pid) / f"trial-{trial}.json"
         if p.is_file() and not p.is_symlink():
             try:
-                transcripts[(pid, trial)] = json.loads(p.read_text(encoding="utf-8"))
+                transcripts[(pid, trial)] = loads_json(p.read_text(encoding="utf-8"), p.name)
+            except JsonDepthError as exc:
+                return f"{exc} (episode {pid})"
             except ValueError:
                 return f"{p.name} of {pid} is not JSON"
     try:

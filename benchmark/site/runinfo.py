@@ -12,6 +12,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from benchmark.jsonio import JsonDepthError, loads_json
 from benchmark.problems.model import Problem
 from benchmark.runs import inference
 from benchmark.site.collect import RunSource
@@ -209,8 +210,8 @@ class SiteRun:
                 if not _is_own_file(self.source.run_dir, path):
                     return None  # a symbolic link (or anything but a plain file) is not read
                 try:
-                    data = json.loads(path.read_text(encoding="utf-8"))
-                except (OSError, ValueError):
+                    data = loads_json(path.read_text(encoding="utf-8"), path)
+                except (OSError, ValueError, JsonDepthError):
                     data = None
                 self._transcripts[key] = data if isinstance(data, dict) else None
         return self._transcripts[key]

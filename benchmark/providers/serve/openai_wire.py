@@ -54,6 +54,26 @@ def answer_format(raw: Any) -> str:
                     f"{kind!r}", param="response_format.type")
 
 
+def check_parameters(body: dict[str, Any]) -> None:
+    """400, as OpenAI answers, for a key the SDK's parameters do not declare, and for a strict
+    `json_schema` that breaks OpenAI's strict-mode rules (see `openai_params`)."""
+    from benchmark.providers.serve.openai_params import declared_parameters, strict_schema_errors
+
+    unknown = sorted(k for k in body if k not in declared_parameters())
+    if unknown:
+        raise HttpError(400, f"Unrecognized request argument supplied: {unknown[0]}",
+                        param=str(unknown[0]))
+    fmt = body.get("response_format")
+    spec = fmt.get("json_schema") if isinstance(fmt, dict) and fmt.get("type") == "json_schema" \
+        else None
+    if isinstance(spec, dict) and spec.get("strict") is True:
+        errors = strict_schema_errors(spec.get("schema"), "response_format.json_schema.schema")
+        if errors:
+            raise HttpError(400, f"Invalid schema for response_format "
+                            f"{spec.get('name')!r}: {errors[0]}",
+                            param="response_format", code="invalid_json_schema")
+
+
 class OpenAIChat(ChatProtocol):
     """`POST /v1/chat/completions`."""
 
@@ -66,6 +86,7 @@ class OpenAIChat(ChatProtocol):
             raise HttpError(400, f"We could not parse the JSON body of your request ({exc}).") from None
         if not isinstance(body, dict):
             raise HttpError(400, "the request body must be a JSON object")
+        check_parameters(body)
         model = body.get("model")
         if model is None:
             raise HttpError(400, "you must provide a model parameter", param="model")
