@@ -42,6 +42,7 @@ from urllib.parse import parse_qsl, urlencode, urlsplit, urlunsplit
 
 from benchmark.errors import BadInputError
 from benchmark.fileio import write_bytes_atomic
+from benchmark.jsonio import JsonDepthError, loads_json
 from benchmark.limits import MAX_DECOMPRESSED_BYTES, MAX_EXCHANGES_PER_CASSETTE
 from benchmark.secrets import SECRET_ENV_VARS, redact_json_text, redact_secrets
 
@@ -72,6 +73,7 @@ _MIME_KEYS = ("media_type", "mime_type", "mimeType")
 
 
 def _digest(png: bytes) -> str:
+    # Deferred for start-up cost: the map renderer imports Pillow, which only image hints need.
     from benchmark.hints.image import drawn_pixel_digest, pixel_digest
 
     drawn = drawn_pixel_digest(png)  # an image this replay or recording drew itself
@@ -219,8 +221,6 @@ def _read_gz_streaming(path: Path, limit: int) -> bytes:
 
 def read_gz_json(path: Path, limit: int = MAX_CASSETTE_BYTES) -> Any:
     """Read gzip-compressed JSON with a size limit on the decompressed text."""
-    from benchmark.jsonio import JsonDepthError, loads_json
-
     data = read_gz(path, limit)
     try:
         return loads_json(data.decode("utf-8"), path)
@@ -497,7 +497,6 @@ def request_image_digests(blob: Path) -> list[str]:
     raw = read_gz(blob)
     if IMAGE_REF.encode() not in raw:  # most exchanges carry no image: no need to parse
         return []
-    from benchmark.jsonio import JsonDepthError, loads_json
 
     try:
         data = loads_json(raw.decode("utf-8"), blob)

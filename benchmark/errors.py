@@ -43,6 +43,14 @@ class CheckFailedError(HintbenchError):
     exit_code = 1
 
 
+class ReplayMismatch(CheckFailedError):
+    """A replay that does not reproduce its recording (exit code 1)."""
+
+
+class VerifyError(CheckFailedError):
+    """A submitted run failed verification (exit code 1)."""
+
+
 class PlannerError(HintbenchError):
     """The oracle planner found no path, even at its floor clearance (no infeasibility proof)."""
 

@@ -8,6 +8,7 @@ docs/record-replay.md prints that table (a test keeps the two equal).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -29,6 +30,9 @@ MAX_RESPONSE_CHARS = 100_000  # the reply text the parser reads
 MAX_RESPONSE_WAYPOINTS = 200  # waypoints in a parsed `new_path`
 
 # --- a recorded run (cassettes/<run-id>/) -----------------------------------------------------
+# A run id, as `record --run-id` takes it and as replay, verify and check-submission require of
+# a run folder's name: it becomes a path and a URL, so nothing but these characters.
+RUN_ID = re.compile(r"^[a-z0-9][a-z0-9._-]{0,99}$")
 MAX_FILE_BYTES = 5_000_000  # any single file, as stored
 MAX_DECOMPRESSED_BYTES = 20_000_000  # any gzip file, decompressed
 MAX_RUN_BYTES = 50_000_000  # the whole run folder, as stored

@@ -68,6 +68,7 @@ def _oracle_length(problem: Problem) -> float | None:
 
 
 def _image(problem: Problem, path: tuple[Point, ...] | None) -> ImagePart:
+    # Deferred for start-up cost: Pillow, only for a preset with image hints.
     from benchmark.hints.image import render_map
 
     img = render_map(problem, path)

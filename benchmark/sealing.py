@@ -20,12 +20,50 @@ import re
 from pathlib import Path
 from typing import Any
 
+from benchmark.cassettes import cassette_path, cassette_refs, request_image_digests
+from benchmark.errors import VerifyError
 from benchmark.fileio import write_text_atomic
 from benchmark.jsonio import JsonDepthError, loads_json
+from benchmark.limits import MAX_FILE_BYTES, MAX_RUN_BYTES
+from benchmark.runs.episodes import run_jobs
 
 FILES_JSON = "files.json"
 VERIFICATION_JSON = "verification.json"
 UNLISTED = frozenset({FILES_JSON, VERIFICATION_JSON})
+ALLOWED_SUFFIXES = (".json", ".json.gz", ".png")
+
+
+def _refuse(run: str, message: str) -> None:
+    raise VerifyError(f"{run}: {message}")
+
+
+def check_paths(folder: Path) -> None:
+    """No symlinks anywhere, only known file kinds, sizes within limits; YAML refused (verify's
+    first check, and record's before it seals). Raises VerifyError naming the run."""
+    run = folder.name
+    if folder.is_symlink():
+        _refuse(run, "the run folder is a symbolic link")
+    total = 0
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder).as_posix()
+        if p.is_symlink():
+            _refuse(run, f"{rel} is a symbolic link; submissions hold regular files only")
+        if p.is_dir():
+            continue
+        if not p.is_file():
+            _refuse(run, f"{rel} is not a regular file")
+        if p.suffix in (".yaml", ".yml"):
+            _refuse(run, f"{rel}: YAML cassettes are refused (hintbench records gzip JSON and "
+                  "never loads YAML)")
+        if not rel.endswith(ALLOWED_SUFFIXES):
+            _refuse(run, f"{rel}: unexpected file type (allowed: {', '.join(ALLOWED_SUFFIXES)})")
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            _refuse(run, f"{rel} is {size} bytes; the limit per file is {MAX_FILE_BYTES}")
+        total += size
+    if total > MAX_RUN_BYTES:
+        _refuse(run, f"the run takes {total} bytes; the limit per run is {MAX_RUN_BYTES}")
+
 
 
 def sha256_file(path: Path) -> str:
@@ -91,9 +129,6 @@ def referenced_files(folder: Path, doc: dict[str, Any]) -> dict[str, list[str]]:
     cassettes list, the images that *requests* show (a digest in a response body is only
     text), and the stored problems. Raises CassetteError for a cassette that cannot be read;
     a missing one is simply listed (verify reports it)."""
-    from benchmark.cassettes import cassette_path, cassette_refs, request_image_digests
-    from benchmark.recording import run_jobs
-
     cassettes: list[str] = []
     exchanges: list[str] = []
     images: list[str] = []
@@ -158,9 +193,3 @@ def read_verification(folder: Path) -> dict[str, Any] | None:
     except (OSError, ValueError, JsonDepthError):
         return None
     return data if isinstance(data, dict) else None
-
-
-def is_verified(folder: Path) -> bool:
-    """True when verification.json matches the run's current hash (the site's 'verified')."""
-    v = read_verification(folder)
-    return bool(v and v.get("run_hash") and v.get("run_hash") == run_hash(folder))

@@ -20,7 +20,7 @@ from collections.abc import Iterator
 from typing import Any
 
 __all__ = ["DUMMY_KEY", "REDACTED", "SECRET_ENV_VARS", "SECRET_PATTERNS", "disguises", "find_secret",
-           "json_strings", "redact_secrets", "register_secret"]
+           "json_strings", "redact_secrets", "register_secret", "secret_in_file_text"]
 
 SECRET_ENV_VARS = ("OPENAI_API_KEY", "ANTHROPIC_API_KEY", "GEMINI_API_KEY", "GOOGLE_API_KEY")
 REDACTED = "REDACTED"
@@ -221,3 +221,24 @@ def json_strings(node: Any, depth: int = 0) -> Iterator[str]:
         for k, v in node.items():
             yield k
             yield from json_strings(v, depth)
+
+
+def secret_in_file_text(name: str, text: str) -> tuple[str, str] | None:
+    """(what it looks like, the match) of the first secret in one stored file's text (its bytes
+    read as Latin-1, so any file reads), or None. The text is searched raw, and as UTF-8 where
+    it is not ASCII (so that an invisible character splitting a key is seen as one); a JSON
+    file (`name` ending .json or .json.gz) also in every decoded string, and in JSON held inside
+    a string, so that no escape hides a key. `verify` scans every file of a submission so, and
+    `record` every exchange it has just stored."""
+    utf8 = None if text.isascii() else text.encode("latin-1").decode("utf-8", "replace")
+    found = find_secret(text) or (find_secret(utf8) if utf8 is not None else None)
+    if found is None and name.endswith((".json", ".json.gz")) and may_hide_a_secret(text):
+        try:
+            doc = json.loads(utf8 if utf8 is not None else text)
+        except (ValueError, RecursionError):
+            doc = None
+        for piece in json_strings(doc) if doc is not None else ():
+            found = find_secret(piece)
+            if found:
+                break
+    return found

@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.errors import BadInputError, CheckFailedError
-from benchmark.limits import MAX_FILE_BYTES, MAX_RUN_BYTES
-from benchmark.recording import RUN_ID
+from benchmark.limits import MAX_FILE_BYTES, MAX_RUN_BYTES, RUN_ID
 from benchmark.text import clip, safe_text
+from benchmark.verify import VerifyError, verify_run
 
 RUNS_FOLDER = "cassettes"
 _STATUS_WORDS = {"A": "added", "M": "modified", "D": "deleted", "T": "changed in type",
@@ -209,8 +209,6 @@ def check_submission(where: Path, base_ref: str, head_ref: str = "HEAD", *, jobs
     """Judge the commits since `base_ref` as a submission; verify each new run with the
     installed hintbench. Returns what was found; raises SubmissionRefused (exit 1) on a
     refused path or a run that fails verification."""
-    from benchmark.verify import VerifyError, verify_run
-
     repo = repository_root(where)
     result = judge(repo, base_ref, head_ref)
     if result.is_code_change:

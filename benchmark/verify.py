@@ -22,8 +22,17 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from benchmark import BENCHMARK_VERSION, __version__
-from benchmark.errors import BadInputError, CheckFailedError, HintbenchError
+from benchmark import BENCHMARK_VERSION, __version__, verify_cache
+from benchmark.cassettes import (
+    KEPT_REQUEST_HEADERS,
+    KEPT_RESPONSE_HEADERS,
+    CassetteError,
+    cassette_path,
+    cassette_refs,
+    load_interaction,
+    read_gz,
+)
+from benchmark.errors import BadInputError, HintbenchError, VerifyError
 from benchmark.fileio import write_text_atomic
 from benchmark.jsonio import JsonDepthError, loads_json
 from benchmark.limits import (
@@ -31,48 +40,28 @@ from benchmark.limits import (
     MAX_DECOMPRESSED_BYTES,
     MAX_DECOMPRESSED_RUN_BYTES,
     MAX_FILE_BYTES,
-    MAX_RUN_BYTES,
 )
-from benchmark.sealing import FILES_JSON, UNLISTED, VERIFICATION_JSON, run_files, sha256_file
+from benchmark.problems.io import load_problem
+from benchmark.problems.model import ID_PATTERN
+from benchmark.problems.suites import all_ids
+from benchmark.recording.replay import replay_run, unfinished_note
+from benchmark.runs.episodes import run_jobs
+from benchmark.sealing import (
+    FILES_JSON,
+    UNLISTED,
+    VERIFICATION_JSON,
+    check_paths,
+    referenced_files,
+    run_files,
+    run_hash,
+    sha256_file,
+)
+from benchmark.secrets import secret_in_file_text
 from benchmark.text import clip, safe_text
-
-ALLOWED_SUFFIXES = (".json", ".json.gz", ".png")
-
-
-
-class VerifyError(CheckFailedError):
-    """A submitted run failed verification (exit code 1)."""
 
 
 def _fail(run: str, message: str) -> None:
     raise VerifyError(f"{run}: {message}")
-
-
-def check_paths(folder: Path) -> None:
-    """No symlinks anywhere, only known file kinds, sizes within limits; YAML refused."""
-    run = folder.name
-    if folder.is_symlink():
-        _fail(run, "the run folder is a symbolic link")
-    total = 0
-    for p in sorted(folder.rglob("*")):
-        rel = p.relative_to(folder).as_posix()
-        if p.is_symlink():
-            _fail(run, f"{rel} is a symbolic link; submissions hold regular files only")
-        if p.is_dir():
-            continue
-        if not p.is_file():
-            _fail(run, f"{rel} is not a regular file")
-        if p.suffix in (".yaml", ".yml"):
-            _fail(run, f"{rel}: YAML cassettes are refused (hintbench records gzip JSON and "
-                  "never loads YAML)")
-        if not rel.endswith(ALLOWED_SUFFIXES):
-            _fail(run, f"{rel}: unexpected file type (allowed: {', '.join(ALLOWED_SUFFIXES)})")
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            _fail(run, f"{rel} is {size} bytes; the limit per file is {MAX_FILE_BYTES}")
-        total += size
-    if total > MAX_RUN_BYTES:
-        _fail(run, f"the run takes {total} bytes; the limit per run is {MAX_RUN_BYTES}")
 
 
 def _safe_rel(run: str, raw: Any) -> str:
@@ -121,8 +110,6 @@ def check_files(folder: Path) -> None:
 
 def _texts(folder: Path):  # type: ignore[no-untyped-def]
     """(name, text) of every file, decompressed, one at a time, within a per-run total."""
-    from benchmark.cassettes import CassetteError, read_gz
-
     total = 0
     for rel in run_files(folder):
         p = folder / rel
@@ -144,13 +131,6 @@ def check_bodies(folder: Path) -> None:
     """Every stored exchange well formed, each response body within the per-body limit, and
     only the headers hintbench keeps (cassettes.KEPT_*_HEADERS): a stored Set-Cookie or
     Authorization header means the run was not recorded by hintbench, or was edited."""
-    from benchmark.cassettes import (
-        KEPT_REQUEST_HEADERS,
-        KEPT_RESPONSE_HEADERS,
-        CassetteError,
-        load_interaction,
-    )
-
     for rel in sorted((folder / "interactions").glob("*.json.gz")):
         name = f"interactions/{safe_text(rel.name)}"
         try:
@@ -174,25 +154,11 @@ def check_bodies(folder: Path) -> None:
 
 
 def scan_secrets(folder: Path) -> None:
-    """Look for what keys look like (`secrets.find_secret`) in every file: in its raw text
-    (read as UTF-8 too where it is not ASCII, so that an invisible character splitting a key
-    is seen as one) and, for JSON, in every decoded string (and in JSON held inside a string),
-    so that no escape hides a key. `find_secret` also undoes URL encoding and drops invisible
-    characters."""
-    from benchmark.secrets import find_secret, json_strings, may_hide_a_secret
-
+    """Look for what keys look like in every file of the run (`secrets.secret_in_file_text`:
+    raw, as UTF-8, and every decoded JSON string, with URL encoding undone and invisible
+    characters dropped), so that no escape or disguise hides a key."""
     for rel, text in _texts(folder):
-        utf8 = None if text.isascii() else text.encode("latin-1").decode("utf-8", "replace")
-        found = find_secret(text) or (find_secret(utf8) if utf8 is not None else None)
-        if found is None and rel.endswith((".json", ".json.gz")) and may_hide_a_secret(text):
-            try:
-                doc = json.loads(utf8 if utf8 is not None else text)
-            except (ValueError, RecursionError):
-                doc = None
-            for piece in json_strings(doc) if doc is not None else ():
-                found = find_secret(piece)
-                if found:
-                    break
+        found = secret_in_file_text(rel, text)
         if found:
             what, match = found
             _fail(folder.name, f"{safe_text(rel)} contains what looks like {what} "
@@ -204,10 +170,6 @@ def check_references(folder: Path, doc: dict[str, Any]) -> None:
     """Every file is one the run uses (`sealing.referenced_files`): its episodes' cassettes
     (each within its episode's cap), the exchanges they list, the images their requests show,
     and its stored problems. Images must be small PNGs with the pixels their names claim."""
-    from benchmark.cassettes import CassetteError, cassette_path, cassette_refs
-    from benchmark.recording import run_jobs
-    from benchmark.sealing import referenced_files
-
     run = folder.name
     for job, cap in run_jobs(folder, doc):
         path = cassette_path(folder, job.problem_id, job.trial)
@@ -235,6 +197,7 @@ def check_references(folder: Path, doc: dict[str, Any]) -> None:
 def check_image(run: str, path: Path) -> None:
     """A stored image is a PNG of at most MAX_IMAGE_SIDE a side (`pixel_digest` reads the size
     from the header before decoding anything) whose pixel digest is its name."""
+    # Deferred for start-up cost: Pillow, only for a run that stores images.
     from benchmark.hints.image import pixel_digest
 
     name = f"images/{safe_text(path.name)}"
@@ -249,6 +212,7 @@ def check_image(run: str, path: Path) -> None:
 
 
 def check_schema(folder: Path, doc: dict[str, Any]) -> None:
+    # Deferred for start-up cost: jsonschema and referencing take ~0.1 s to import.
     import jsonschema
     from referencing import Registry, Resource
 
@@ -265,10 +229,6 @@ def check_schema(folder: Path, doc: dict[str, Any]) -> None:
 
 def check_problems(folder: Path, doc: dict[str, Any]) -> None:
     """Non-shipped problems must be stored in the run and load as valid problem files."""
-    from benchmark.problems.io import load_problem
-    from benchmark.problems.model import ID_PATTERN
-    from benchmark.problems.suites import all_ids
-
     files = doc.get("recording", {}).get("problem_files", {})
     if not isinstance(files, dict):
         _fail(folder.name, "recording.problem_files must be an object")
@@ -318,8 +278,6 @@ def verify_run(folder: Path, *, jobs: int = 1, out: Path | None = None) -> dict[
         raise BadInputError(f"{folder} is a run directory written by `hintbench run` (or a "
                             "replay), not a recorded run: only runs made with `hintbench "
                             "record` hold the cassettes that verify checks")
-    from benchmark.recording import unfinished_note
-
     note = unfinished_note(folder)
     if note:
         raise VerifyError(f"{folder.name}: {note}")
@@ -335,9 +293,6 @@ def verify_run(folder: Path, *, jobs: int = 1, out: Path | None = None) -> dict[
 
 
 def _verify_run(folder: Path, *, jobs: int, out: Path | None) -> dict[str, Any]:
-    from benchmark.recording import replay_run
-    from benchmark.sealing import run_hash
-
     run = folder.name
     if not (folder / "run.json").is_file():
         _fail(run, "no run.json: not a recorded run")
@@ -357,8 +312,6 @@ def _verify_run(folder: Path, *, jobs: int, out: Path | None) -> dict[str, Any]:
     check_problems(folder, doc)
     check_references(folder, doc)
     check_bodies(folder)
-    from benchmark import verify_cache
-
     staging = verify_cache.staging_dir()
     try:
         replay_run(folder, out=staging, jobs=jobs)

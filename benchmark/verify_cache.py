@@ -30,8 +30,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+import benchmark
 from benchmark.fileio import write_text_atomic
 from benchmark.jsonio import JsonDepthError, loads_json
+from benchmark.providers.registry import split_name
+from benchmark.runs.manifest import package_versions, request_affecting
+from benchmark.sealing import run_hash
 
 SCHEMA_VERSION = 1
 _SKIPPED_DIRS = frozenset({"__pycache__"})
@@ -49,8 +53,6 @@ def cache_dir() -> Path:
 @lru_cache(maxsize=1)
 def sources_hash() -> str:
     """sha256 over the relative path and bytes of every file of the installed package."""
-    import benchmark
-
     root = Path(benchmark.__file__).resolve().parent
     h = hashlib.sha256()
     for p in sorted(root.rglob("*")):
@@ -64,9 +66,6 @@ def sources_hash() -> str:
 
 
 def _request_versions(doc: dict[str, Any]) -> dict[str, str | None]:
-    from benchmark.providers.registry import split_name
-    from benchmark.runs.manifest import package_versions, request_affecting
-
     try:
         provider = split_name(str(doc["config"]["model"]))[0]
     except Exception:  # noqa: BLE001 - a malformed run: its key just never matches
@@ -77,8 +76,6 @@ def _request_versions(doc: dict[str, Any]) -> dict[str, str | None]:
 
 def cache_key(folder: Path, doc: dict[str, Any]) -> str:
     """The entry's key for a run folder as it is now (see the module docstring)."""
-    from benchmark.sealing import run_hash
-
     return _digest({"run_hash": run_hash(folder), "sources": sources_hash(),
                     "versions": _request_versions(doc), "schema_version": SCHEMA_VERSION})
 
@@ -123,8 +120,6 @@ def _recheck_file(folder: Path) -> Path:
 def recheck_key(folder: Path) -> str:
     """The key of a transcribed run's re-check: its content hash and this hintbench's sources
     (the re-check replays nothing, so no package version takes part)."""
-    from benchmark.sealing import run_hash
-
     return _digest({"kind": "transcribed re-check", "run_hash": run_hash(folder),
                     "sources": sources_hash(), "schema_version": SCHEMA_VERSION})
 

@@ -20,7 +20,7 @@ from benchmark.loop import run_episode
 from benchmark.providers.baseline_server import BaselineServer
 from benchmark.providers.registry import make_model
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run
+from benchmark.recording.record import record_run
 from benchmark.runs.config import PRESETS, RunConfig
 from benchmark.runs.rundir import execute_run
 from benchmark.sealing import run_hash, seal_run

@@ -5,7 +5,8 @@ from __future__ import annotations
 from benchmark.loop import run_episode
 from benchmark.problems.suites import get_problem, load_suite
 from benchmark.providers.base import Message, ModelRequest
-from benchmark.providers.baselines import BaselineModel, make_model
+from benchmark.providers.baselines import BaselineModel
+from benchmark.providers.registry import make_model
 from benchmark.runs.config import PRESETS, RunConfig
 
 

@@ -39,7 +39,7 @@ import sys
 sys.path.insert(0, sys.argv[1])
 from pathlib import Path
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run
+from benchmark.recording.record import record_run
 from benchmark.runs.config import RunConfig
 tmp = Path(sys.argv[2])
 policy = RetryPolicy(max_retries=4, backoff_base_s=0.01, backoff_max_s=0.05,

@@ -16,10 +16,10 @@ from fake_pools import flaky_pool
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from benchmark import recording
 from benchmark.checker import check_path
 from benchmark.cli import check_batch, main
 from benchmark.problems.suites import load_suite
+from benchmark.recording import pools as recording
 
 
 def run(capsys, *args: str) -> tuple[int, str, str]:

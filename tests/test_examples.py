@@ -39,6 +39,7 @@ from benchmark.cli import cli
 ROOT = Path(__file__).resolve().parents[1]
 SMALL_RUN = "smollm2-135m-collision-handcrafted"
 PORTS = ("8765", "8766", "8000")
+TOUR = "/tmp/hintbench-tour"  # where the README's examples write
 
 
 @dataclass
@@ -110,6 +111,8 @@ def run_examples(examples: list[Example], cwd: Path) -> None:
             command = ex.command
             for old, new in ports.items():
                 command = re.sub(rf"\b{old}\b", new, command)
+            # The README's scratch folder, one per test run (the shown outputs name it too).
+            command = command.replace(TOUR, str(cwd / "tour"))
             if "../shared" in command:  # the reference data beside the checkout, when it is
                 if not SHARED.is_dir():
                     continue
@@ -133,6 +136,7 @@ def run_examples(examples: list[Example], cwd: Path) -> None:
                 assert done.returncode == ex.exit_code, where
             assert "Traceback" not in output, where
             for text in ex.expect:
+                text = text.replace(TOUR, str(cwd / "tour"))
                 assert re.search(expected_pattern(text), output), f"{where}\nmissing: {text!r}"
     finally:
         for proc in servers:
@@ -256,8 +260,13 @@ def readme_blocks(text: str) -> list[tuple[int, list[Example]]]:
 def test_every_readme_command_block_does_what_it_shows(sandbox):
     blocks = readme_blocks((ROOT / "README.md").read_text(encoding="utf-8"))
     assert len(blocks) >= 3
+    published = sorted(p.name for p in (sandbox / "cassettes").iterdir())
     for _line, examples in blocks:
         run_examples(examples, sandbox)
+    # The README's examples write into their scratch folder, never into the checkout's
+    # published runs (the next main job would otherwise publish them).
+    assert sorted(p.name for p in (sandbox / "cassettes").iterdir()) == published
+    assert (sandbox / "tour" / "cassettes" / "greedy-random" / "files.json").is_file()
 
 
 def test_the_readme_parser_reads_transcripts():

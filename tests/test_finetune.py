@@ -282,7 +282,8 @@ def test_a_non_empty_folder_needs_force(tmp_path, capsys):
 def test_a_fine_tuned_model_records_and_replays_with_its_dataset(tmp_path, monkeypatch):
     from benchmark.providers.baseline_server import BaselineServer
     from benchmark.providers.retry import RetryPolicy
-    from benchmark.recording import record_run, replay_run
+    from benchmark.recording.record import record_run
+    from benchmark.recording.replay import replay_run
     from benchmark.runs.config import RunConfig
     from benchmark.verify import check_schema
 

@@ -27,7 +27,8 @@ from benchmark.limits import MAX_BODY_BYTES
 from benchmark.providers.base import ModelReply
 from benchmark.providers.baseline_server import BaselineServer, FaultConfig
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run, replay_run
+from benchmark.recording.record import record_run
+from benchmark.recording.replay import replay_run
 from benchmark.runs.config import PRESETS, RunConfig
 from benchmark.sealing import seal_run
 from benchmark.secrets import DUMMY_KEY, find_secret
@@ -483,7 +484,7 @@ sys.path.insert(0, {str(ROOT)!r})
 from pathlib import Path
 with open("/proc/self/clear_refs", "w") as fh:
     fh.write("5")
-from benchmark.recording import record_run
+from benchmark.recording.record import record_run
 from benchmark.runs.config import RunConfig
 doc = record_run(RunConfig(model="openai:baseline-greedy", problems=("easy",), trials=1,
                  max_feedback=0), run_id="big", base_url=sys.argv[1],

@@ -39,7 +39,8 @@ from benchmark.providers import openai_provider as op
 from benchmark.providers.base import Message, ModelReply, ModelRequest
 from benchmark.providers.baseline_server import BaselineServer
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run, replay_run
+from benchmark.recording.record import record_run
+from benchmark.recording.replay import replay_run
 from benchmark.runs.config import PRESETS, RunConfig
 from benchmark.runs.table import run_label
 from benchmark.verify import verify_run

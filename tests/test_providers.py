@@ -29,7 +29,8 @@ from benchmark.providers import gemini_provider as gp
 from benchmark.providers.base import ImagePart, Message, ModelRequest, ProviderError
 from benchmark.providers.baseline_server import BaselineServer, FaultConfig
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run, replay_run
+from benchmark.recording.record import record_run
+from benchmark.recording.replay import replay_run
 from benchmark.runs.config import PRESETS, RunConfig
 
 FAST = RetryPolicy(max_retries=6, backoff_base_s=0.01, backoff_max_s=0.05,

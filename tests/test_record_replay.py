@@ -18,7 +18,8 @@ from hypothesis import strategies as st
 from benchmark.errors import BadInputError, CheckFailedError
 from benchmark.providers.baseline_server import BaselineServer, FaultConfig
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run, replay_run
+from benchmark.recording.record import record_run
+from benchmark.recording.replay import replay_run
 from benchmark.runs.config import PRESETS, RunConfig
 
 FAST = RetryPolicy(max_retries=6, backoff_base_s=0.01, backoff_max_s=0.05,
@@ -216,7 +217,8 @@ def test_existing_run_id_needs_resume_and_the_same_config(tmp_path):
         record(tmp_path, cfg(problems=("easy",), trials=1), url)
         with pytest.raises(BadInputError, match="--resume"):
             record(tmp_path, cfg(problems=("easy",), trials=1), url)
-        with pytest.raises(BadInputError, match="different configuration"):
+        with pytest.raises(BadInputError, match=r"recorded with other settings \(--hints: "
+                                                r"recorded collision, requested text\)"):
             record(tmp_path, cfg(problems=("easy",), trials=1, hints=PRESETS["text"],
                                  preset="text"), url, resume=True)
 

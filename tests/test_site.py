@@ -434,7 +434,7 @@ def test_a_chunk_a_worker_fails_is_rendered_here(sources, site, tmp_path, monkey
     their chunks are rendered in this process, and the folder is the same."""
     import contextlib
 
-    from benchmark import recording
+    from benchmark.recording import pools as recording
 
     _small_chunks(monkeypatch)
 
@@ -607,7 +607,7 @@ def test_two_workers_earn_the_same_statuses_verifying_two_runs_at_once(sources, 
 
 def test_a_warm_build_with_two_workers_starts_no_worker(sources, runs, monkeypatch):
     """When the cache vouches for every run, --jobs 2 verifies nothing and spawns nothing."""
-    from benchmark import recording
+    from benchmark.recording import pools as recording
     from benchmark.site.collect import collect_runs
 
     def no_pool(*_args, **_kwargs):  # type: ignore[no-untyped-def]

@@ -19,7 +19,7 @@ import pytest
 from benchmark.cli import main
 from benchmark.providers.baseline_server import BaselineServer
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run
+from benchmark.recording.record import record_run
 from benchmark.runs.config import RunConfig
 from benchmark.submission import SubmissionRefused, check_submission, judge
 

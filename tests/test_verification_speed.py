@@ -15,10 +15,12 @@ import pytest
 
 import benchmark.cassettes as cassettes
 from benchmark.cli.record_cmd import parse_shard, shard_of
-from benchmark.errors import BadInputError
+from benchmark.errors import BadInputError, ReplayMismatch
 from benchmark.providers.baseline_server import BaselineServer
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import ReplayMismatch, record_run, replay_run, worker_pool
+from benchmark.recording.pools import worker_pool
+from benchmark.recording.record import record_run
+from benchmark.recording.replay import replay_run
 from benchmark.runs.config import RunConfig
 
 FAST = RetryPolicy(max_retries=2, backoff_base_s=0.01, backoff_max_s=0.05,
@@ -87,7 +89,7 @@ def test_a_request_out_of_order_is_a_mismatch(recorded, tmp_path):
 
 def test_one_worker_pool_serves_every_run_of_a_command_and_none_outlives_it(recorded,
                                                                              monkeypatch):
-    import benchmark.recording as recording
+    import benchmark.recording.pools as recording
 
     pools = []
     real_drain = recording._drain
@@ -117,7 +119,8 @@ def test_the_fork_servers_imports_leave_an_episode_nothing_of_ours_to_import(rec
     code = (
         "import importlib, sys\n"
         "from pathlib import Path\n"
-        "from benchmark.recording import EPISODE_MODULES, replay_run\n"
+        "from benchmark.recording.pools import EPISODE_MODULES\n"
+        "from benchmark.recording.replay import replay_run\n"
         # runs.manifest: replay_run's own check of the claims, in the command, not a worker
         "for name in (*EPISODE_MODULES, 'benchmark.providers.openai_provider', 'openai',\n"
         "             'benchmark.runs.manifest'):\n"
@@ -138,7 +141,7 @@ def test_pool_workers_get_the_environment_and_directory_of_the_command(tmp_path,
     hands the current ones to each worker, as spawning would have."""
     import os
 
-    import benchmark.recording as recording
+    import benchmark.recording.pools as recording
 
     if "forkserver" in multiprocessing.get_all_start_methods():
         first = tmp_path / "first"

@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 from benchmark.cassettes import canonical_json
 from benchmark.providers.baseline_server import BaselineServer
 from benchmark.providers.retry import RetryPolicy
-from benchmark.recording import record_run
+from benchmark.recording.record import record_run
 from benchmark.runs.config import PRESETS, RunConfig
-from benchmark.sealing import is_verified, seal_run
+from benchmark.sealing import read_verification, run_hash, seal_run
 from benchmark.verify import VerifyError, verify_run
 
 FAST = RetryPolicy(backoff_base_s=0.01, backoff_max_s=0.02, retry_after_cap_s=0.02, timeout_s=2)
@@ -66,6 +66,13 @@ def rewrite(run: Path, cassette: Path, refs: list[str], index: int, interaction:
     for blob in (run / "interactions").glob("*.json.gz"):
         if blob.name[: -len(".json.gz")] not in used:
             blob.unlink()
+
+
+def is_verified(run: Path) -> bool:
+    """The receipt in the run (verification.json) names the run's current hash. A receipt for
+    the user only: the site never reads a status from it."""
+    receipt = read_verification(run)
+    return bool(receipt and receipt.get("run_hash") == run_hash(run))
 
 
 def refused(run: Path, pattern: str) -> None:
@@ -385,7 +392,7 @@ def test_a_subfolder_without_run_json_is_not_skipped(tmp_path, capsys):
 
 def test_replaying_a_run_whose_extra_is_missing_names_the_extra(run, monkeypatch):
     from benchmark.errors import BadInputError
-    from benchmark.recording import replay_run
+    from benchmark.recording.replay import replay_run
 
     doc = json.loads((run / "run.json").read_text())
     doc["config"]["model"] = "anthropic:claude-3-5-sonnet-20240620"

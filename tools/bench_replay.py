@@ -99,8 +99,8 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
     import vcr.stubs.httpx_stubs as stubs
 
     import benchmark.providers.openai_provider as oa
-    import benchmark.recording as recording
-    from benchmark.recording import replay_run
+    import benchmark.recording.replay as replay_module
+    from benchmark.recording.replay import replay_run
 
     spent = {"model": 0.0, "episodes": 0.0, "playback": 0.0}
 
@@ -122,7 +122,7 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
     # The episodes' share of a run, timed directly: what is left is the run's own fixed work
     # (reading and checking run.json, the claims, aggregation), free of the intercept's
     # confounding (runs differ in episodes per exchange and in hint cost per exchange).
-    recording._run_jobs = timing("episodes", recording._run_jobs)
+    replay_module.run_in_workers = timing("episodes", replay_module.run_in_workers)
     replay_run(folders[0], out=None)  # warm: imports, SDK client, caches of the first run
     runs = []
     for folder in folders:
@@ -152,7 +152,7 @@ def inner(folders: list[Path], transcribed: list[Path]) -> dict[str, object]:
 def _timed_replay(folder: str, ready: Any, go: Any, out: Any) -> None:
     """In a child: replay `folder` once to warm up, say ready, wait for the start signal, then
     put the wall time of a second replay on `out`."""
-    from benchmark.recording import replay_run
+    from benchmark.recording.replay import replay_run
 
     replay_run(Path(folder), out=None)
     ready.put(None)

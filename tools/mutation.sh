@@ -6,7 +6,9 @@
 #   bash tools/mutation.sh --fresh    # start from scratch
 # Ends with tools/mutation_report.py: per module, killed and surviving mutants, each survivor
 # that tools/mutation_equivalents.txt explains as equivalent, and exit 1 if a verdict-logic
-# module has a survivor nobody explained.
+# module has a survivor nobody explained. It also rewrites tools/mutation_summary.json (kept in
+# the repository: tool, version, commit, date, wall time, counts per module, every survivor with
+# its reason); commit it with the change that moved the figures.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ -z "${VIRTUAL_ENV:-}" ]; then
@@ -20,7 +22,13 @@ python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e 
 # engine against the independent reference checker catches what both engines share.
 export HINTBENCH_TEST_ENGINES=exact HYPOTHESIS_PROFILE=mutation
 if [ -d ../shared ]; then HINTBENCH_SHARED="$(cd ../shared && pwd)"; export HINTBENCH_SHARED; fi
-if [ "${1:-}" = "--fresh" ]; then rm -rf mutants; shift; fi
+fresh=()
+if [ "${1:-}" = "--fresh" ]; then rm -rf mutants; fresh=(--fresh); shift; fi
+# What the run tests: the commit, and whether the working tree differs from it.
+commit="$(git rev-parse HEAD 2>/dev/null || echo unknown)"
+if [ -n "$(git status --porcelain 2>/dev/null)" ]; then commit="$commit + uncommitted changes"; fi
+start=$SECONDS
 mutmut run --max-children "${JOBS:-2}" "$@" || true
 mutmut results --all true > mutants/results.txt 2>&1 || mutmut results > mutants/results.txt 2>&1
-python tools/mutation_report.py mutants/results.txt
+python tools/mutation_report.py mutants/results.txt --summary tools/mutation_summary.json \
+  --commit "$commit" --wall-seconds $((SECONDS - start)) ${fresh[@]+"${fresh[@]}"}

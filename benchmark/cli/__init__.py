@@ -2,6 +2,10 @@
 
 Exit codes (scripts rely on them): 0 ok; 1 a check that was asked for failed; 2 bad input.
 Bad input gets one line on stderr, never a traceback.
+
+Every command module imports what it runs inside its command function, not at the top: that
+is for start-up cost (`hintbench --help` or `hintbench check` would otherwise import the SDKs,
+vcrpy, numpy and Pillow), never to avoid an import circle (tests/test_layers.py forbids any).
 """
 
 from __future__ import annotations
@@ -73,6 +77,9 @@ def fail(message: str, code: int = 2) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: maps every error to one stderr line and an exit code."""
+    from benchmark.cli import invocation
+
+    invocation.set_args(sys.argv[1:] if argv is None else argv)
     try:
         cli.main(args=argv, prog_name="hintbench", standalone_mode=False)
     except click.exceptions.NoArgsIsHelpError as exc:

@@ -1,7 +1,7 @@
 """`hintbench check --paths-file F --json`: one JSON verdict line out per path line in.
 
 Lines are answered in chunks of `CHUNK_LINES`. With `jobs` > 1 and a file of at least
-`PARALLEL_MIN_BYTES`, `jobs - 1` worker processes (`recording.forking_pool`: forks of this
+`PARALLEL_MIN_BYTES`, `jobs - 1` worker processes (`recording.pools.forking_pool`: forks of this
 process where that is safe) answer chunks while this process answers others; each chunk's
 answers are written in input order, once every chunk before it is written, so the output is
 the same bytes whichever process answered (tested). Reading stdin, every line is answered and
@@ -203,7 +203,7 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
     each chunk's answers once every chunk before it is written."""
     from concurrent.futures import FIRST_COMPLETED, Future, wait
 
-    from benchmark.recording import forking_pool
+    from benchmark.recording.pools import forking_pool
 
     def here(chunk: Chunk) -> str:
         return answer_chunk(chunk[1], engine, workspace_check, problems)

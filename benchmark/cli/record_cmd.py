@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -61,7 +62,8 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
       hintbench record --model openai:baseline-greedy --base-url http://127.0.0.1:8765/v1 \\
         --problem maze --hints collision --run-id greedy-maze   # -> recorded cassettes/greedy-maze
     """
-    from benchmark.recording import estimate, record_run
+    from benchmark.cli.invocation import resume_command
+    from benchmark.recording.record import RecordingStopped, estimate, record_run
     from benchmark.runs.rundir import all_errors, first_error
     from benchmark.runs.table import format_results_text, run_label
 
@@ -76,7 +78,7 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
         click.echo(f"warning: {config.model} is a fine-tuned model id but no --fine-tuned-on DIR "
                    "was given, so run.json will not say what it was tuned on", err=True)
     if dry_run:
-        from benchmark.recording import provider_model
+        from benchmark.recording.naming import provider_model
 
         provider_model(config)
         est = estimate(config)
@@ -85,23 +87,47 @@ def record(run_id, cassettes_dir, out, jobs, resume, dry_run, max_calls, quiet, 
                    "images not counted)")
         return
     out_dir = Path(out) if out else Path("runs") / run_id
-    doc = record_run(config, run_id=run_id, base_url=config.base_url, cassettes=Path(cassettes_dir),
-                     out=out_dir, jobs=jobs, resume=resume, max_calls=max_calls,
-                     progress=None if quiet else _progress("recorded"),
-                     key_env=options.get("api_key_env"), served_by=served_by)
     folder = Path(cassettes_dir) / run_id
+    try:
+        doc = record_run(config, run_id=run_id, base_url=config.base_url,
+                         cassettes=Path(cassettes_dir), out=out_dir, jobs=jobs, resume=resume,
+                         max_calls=max_calls, progress=None if quiet else _progress("recorded"),
+                         key_env=options.get("api_key_env"), served_by=served_by,
+                         warn=lambda note: click.echo(f"warning: {safe_message(note)}", err=True),
+                         show_retries=not quiet)
+    except KeyboardInterrupt:
+        click.echo(f"interrupted: {_recorded_so_far(folder)} in {folder} (kept); continue "
+                   f"with:\n  {resume_command()}", err=True)
+        sys.exit(130)
+    except RecordingStopped as exc:
+        if exc.resumable:
+            click.echo(f"continue, once the cause is fixed, with:\n  {resume_command()}",
+                       err=True)
+        raise
     if doc["status"] != "complete":
         if all_errors(doc):
             raise CheckFailedError(f"every episode ended in a provider error, e.g. "
                                    f"{first_error(out_dir, doc)}; {folder} is left incomplete: "
-                                   "fix the model id, the key or --base-url, then run the same "
-                                   "command with --resume")
-        click.echo(f"stopped after --max-calls {max_calls}: {len(doc['episodes'])} episode(s) "
-                   f"recorded in {folder}; continue with the same command and --resume")
+                                   "fix the model id, the key or --base-url, then run "
+                                   f"{resume_command()}")
+        click.echo(f"stopped after --max-calls {max_calls}: {_recorded_so_far(folder)} in "
+                   f"{folder}; continue with:\n  {resume_command()}")
         return
     if not quiet:
         click.echo(format_results_text([(run_label(config.to_json()), doc["results"])]))
     click.echo(f"recorded {folder} (transcripts in {out_dir})")
+
+
+def _recorded_so_far(folder: Path) -> str:
+    """"K of N episodes recorded" from the run's own run.json (or "no episode recorded")."""
+    from benchmark.runs.episodes import run_jobs
+    from benchmark.runs.rundir import read_json
+
+    try:
+        doc = read_json(folder / "run.json")
+        return f"{len(doc['episodes'])} of {len(run_jobs(folder, doc))} episodes recorded"
+    except Exception:  # noqa: BLE001 - nothing readable was written yet
+        return "no episode recorded"
 
 
 def _run_folders(paths: tuple[str, ...]) -> list[tuple[Path, bool]]:
@@ -166,7 +192,7 @@ def _reused_replay(folder: Path, target: Path) -> dict | None:  # type: ignore[t
 def _skip_unfinished(folder: Path, explicit: bool) -> bool:
     """In a folder of runs, an unfinished recording is reported and skipped (it may be a long
     recording committed part by part); named on its own, it is refused by verify and replay."""
-    from benchmark.recording import unfinished_note
+    from benchmark.recording.replay import unfinished_note
 
     note = None if explicit else unfinished_note(folder)
     if note:
@@ -195,7 +221,8 @@ def replay(paths, out, jobs, quiet, reuse):  # type: ignore[no-untyped-def]
       hintbench replay cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes)
       hintbench replay --reuse             # after `hintbench verify`: no episode replayed
     """
-    from benchmark.recording import replay_run, run_providers, worker_pool
+    from benchmark.recording.pools import run_providers, worker_pool
+    from benchmark.recording.replay import replay_run
     from benchmark.runs.table import format_results_text, run_label
 
     folders = _run_folders(paths)
@@ -287,7 +314,7 @@ def _verify_each(folders: list[Path], jobs: int,
         for folder in folders:
             yield folder, verify_run(folder, jobs=jobs, out=out)
         return
-    from benchmark.recording import two_at_a_time
+    from benchmark.recording.pools import two_at_a_time
 
     results = two_at_a_time(lambda folder: verify_run(folder, jobs=jobs, out=out), folders)
     yield from zip(folders, results, strict=True)
@@ -315,7 +342,7 @@ def verify(paths, jobs, out, tables, shard):  # type: ignore[no-untyped-def]
       hintbench verify cassettes/smollm2-135m-collision-handcrafted   # -> (10 episodes
       hintbench verify --shard 1/2          # the runs of shard 1 of 2; -> verified
     """
-    from benchmark.recording import run_providers, worker_pool
+    from benchmark.recording.pools import run_providers, worker_pool
     from benchmark.runs.rundir import read_json
     from benchmark.runs.table import format_results_text
 

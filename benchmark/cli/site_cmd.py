@@ -23,10 +23,14 @@ def site() -> None:
               help="Parallelism: N worker processes verify the runs the cache holds no pass "
               "for, and this process with N-1 workers renders the episode pages.")
 @click.option("--quiet", is_flag=True, help="Only print the path of index.html.")
+@click.option("--repository", "repository", default=None, metavar="URL",
+              help="Where runs are submitted, for the submit page [default: pyproject.toml's "
+              "Repository URL, else the checkout's git remote origin].")
 @click.option("--allow-failed", is_flag=True,
               help="Exit 0 even when a recorded run fails verification (it is still shown as "
               "failed and never ranked).")
-def build(runs: tuple[Path, ...], out: Path, jobs: int, quiet: bool, allow_failed: bool) -> None:
+def build(runs: tuple[Path, ...], out: Path, jobs: int, quiet: bool, repository: str | None,
+          allow_failed: bool) -> None:
     """Build the static site: leaderboard, paper view, run, problem, episode and comparison
     pages, plus leaderboard.json and leaderboard.csv.
 
@@ -43,6 +47,7 @@ def build(runs: tuple[Path, ...], out: Path, jobs: int, quiet: bool, allow_faile
     from benchmark.errors import BadInputError, CheckFailedError
     from benchmark.site.build import build_site
     from benchmark.site.collect import DEFAULT_RUNS, DEFAULT_TRANSCRIBED, collect_runs
+    from benchmark.site.repository import repository_url
     from benchmark.text import clip
 
     def log(message: str) -> None:
@@ -53,11 +58,12 @@ def build(runs: tuple[Path, ...], out: Path, jobs: int, quiet: bool, allow_faile
         raise BadInputError("there is no cassettes/ folder here, so there is nothing to build "
                             "from: run this in a hintbench checkout, or name the runs with "
                             "--runs DIR")
+    where = repository_url(repository)  # a malformed --repository is refused before any work
     sources = collect_runs(list(runs) or None, jobs=jobs, log=log)
     if not sources:
         log("warning: no complete run found" + ("" if runs else " under cassettes/")
             + "; the site shows the paper's reported numbers only")
-    report = build_site(sources, out, jobs=jobs, log=log)
+    report = build_site(sources, out, jobs=jobs, log=log, repository=where)
     if not quiet:
         click.echo(f"{report.runs} runs, {report.episodes} episode pages, {report.problems} "
                    f"problems, {report.comparisons} comparisons", err=True)

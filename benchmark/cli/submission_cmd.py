@@ -30,7 +30,7 @@ def check_submission(base: str, head: str, repo: Path, jobs: int) -> None:
     Example:
       hintbench check-submission --base main      # from the submission's branch; -> verified
     """
-    from benchmark.recording import worker_pool
+    from benchmark.recording.pools import worker_pool
     from benchmark.submission import check_submission as check
 
     with worker_pool(jobs):  # started by the first episode: a code change replays nothing

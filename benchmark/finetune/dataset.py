@@ -46,14 +46,19 @@ from typing import Any
 from benchmark import BENCHMARK_VERSION
 from benchmark.checker import check_path
 from benchmark.errors import BadInputError, PlannerError
+from benchmark.fileio import write_bytes_atomic
+from benchmark.finetune.explain import explain
 from benchmark.geometry.numbers import format_decimal, round_half_even
 from benchmark.geometry.polygon import Point
 from benchmark.jsonio import JsonDepthError, loads_json
 from benchmark.planner import path_length, solve
 from benchmark.problems import generator
 from benchmark.problems.io import dump_problem
-from benchmark.problems.model import Problem
+from benchmark.problems.model import SUITES, Problem
+from benchmark.problems.suites import load_suite
 from benchmark.prompts.parser import format_path
+from benchmark.prompts.render import render_initial, template_hash
+from benchmark.runs.config import parse_hints
 
 DATASET_KIND = "hintbench-finetune-dataset"
 DATASET_SCHEMA_VERSION = 1
@@ -104,8 +109,6 @@ def stratified_allocation(sizes: dict[int, int], n_val: int) -> dict[int, int]:
 
 def evaluation_hashes() -> dict[str, str]:
     """Geometry hash -> id of every problem of every shipped suite."""
-    from benchmark.problems.model import SUITES
-    from benchmark.problems.suites import load_suite
 
     return {p.geometry_hash(): p.id for suite in SUITES for p in load_suite(suite)}
 
@@ -191,12 +194,11 @@ def _draws(k: int, needed: int, seed_k: int, forbidden: dict[str, str],
 
 def _user_content(problem: Problem, hints: tuple[str, ...]) -> str | list[dict[str, Any]]:
     """The initial prompt exactly as the loop sends it under protocol `paper`."""
-    from benchmark.prompts.render import render_initial
-
     with_image = "image" in hints
     text = render_initial(problem, workspace=True, image=with_image)
     if not with_image:
         return text
+    # Deferred for start-up cost: Pillow, only for a preset with image hints.
     from benchmark.hints.image import render_map
 
     png = render_map(problem, None).png  # the bare map, as in the loop's first turn
@@ -209,7 +211,6 @@ def _assistant_content(problem: Problem, path: tuple[Point, ...], style: str) ->
     answer = format_path(path)
     if style == "path-only":
         return answer
-    from benchmark.finetune.explain import explain
 
     return explain(problem, path, workspace=True) + "\n" + answer
 
@@ -249,8 +250,6 @@ def build_dataset(count: int, seed: int, *, style: str = "path-only",
                   val_fraction: Decimal | str = "0.1", hints: str = "text", name: str | None = None,
                   progress: Callable[[int, int], None] | None = None) -> dict[str, bytes]:
     """Every file of the dataset, `{relative posix path: bytes}` (dataset.json included)."""
-    from benchmark.prompts.render import template_hash
-    from benchmark.runs.config import parse_hints
 
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 10_000:
         raise BadInputError(f"--count must be between 1 and 10000, got {count!r}")
@@ -378,8 +377,6 @@ def write_dataset(files: dict[str, bytes], out: Path, *, force: bool = False) ->
     With `force`, the old dataset's files (dataset.json, the two JSONL files, problems/*.json)
     are removed first; nothing else in the folder is touched.
     """
-    from benchmark.fileio import write_bytes_atomic
-
     if out.exists() and not out.is_dir():
         raise BadInputError(f"--out {out} is a file, not a folder")
     if out.exists() and any(out.iterdir()):

@@ -40,7 +40,11 @@ from benchmark.checker.verdict import Verdict
 from benchmark.geometry.numbers import format_decimal, format_exact, to_fraction
 from benchmark.geometry.polygon import Point
 from benchmark.jsonio import JsonDepthError, loads_json
+from benchmark.loop import euclidean_length, failure_reasons
 from benchmark.problems.model import Problem
+from benchmark.runs.config import RunConfig
+from benchmark.runs.metrics import aggregate
+from benchmark.runs.rundir import run_document
 
 KIND = "transcribed"
 CAP = 6  # the framework's 5 feedback iterations: at most 6 evaluations
@@ -129,8 +133,6 @@ def recheck_episode(problem: Problem, paths: Sequence[tuple[Point, ...]]
 def _summary(pid: str, n_obstacles: int, outcome: str, n_proposals: int,
              path: tuple[Point, ...] | None, index: int | None) -> dict[str, Any]:
     """An episode summary in run.json's shape (see benchmark.runs.metrics)."""
-    from benchmark.loop import euclidean_length
-
     summary: dict[str, Any] = {
         "problem": pid, "suite": "paper-random", "n_obstacles": n_obstacles, "trial": 0,
         "seed": None, "outcome": outcome, "cap": CAP, "n_proposals": n_proposals, "N": None,
@@ -146,8 +148,6 @@ def _summary(pid: str, n_obstacles: int, outcome: str, n_proposals: int,
 def import_episode(line: Mapping[str, Any], problems: Mapping[str, Problem]
                    ) -> tuple[dict[str, Any], dict[str, Any], list[dict[str, Any]]]:
     """(summary, transcript, disagreements) of one stored episode."""
-    from benchmark.loop import failure_reasons
-
     key = str(line["problem_key"])
     pid = f"paper-k{int(key.split('_', 1)[0])}-{key.rsplit('_', 1)[1]}"
     n_obstacles = int(line["n_obstacles"])
@@ -239,8 +239,6 @@ def import_run(name: str, lines: Sequence[Mapping[str, Any]], problems: Mapping[
                problems_hash: str, suite_hash: str, source: str) -> tuple[dict[str, Any],
                                                                         list[dict[str, Any]]]:
     """(run.json document, transcripts) of one framework run (see the module docstring)."""
-    from benchmark.runs.metrics import aggregate
-    from benchmark.runs.rundir import run_document
 
     meta = RUNS.get(name)
     if meta is None:
@@ -286,8 +284,6 @@ def import_run(name: str, lines: Sequence[Mapping[str, Any]], problems: Mapping[
 
 
 def _config(data: dict[str, Any]) -> Any:
-    from benchmark.runs.config import RunConfig
-
     return RunConfig.from_json(data)
 
 

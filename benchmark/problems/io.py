@@ -8,17 +8,17 @@ always has the same bytes.
 
 from __future__ import annotations
 
-from decimal import Decimal
-from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 from benchmark.errors import ProblemFileError
-from benchmark.geometry.numbers import NumberError, format_decimal, loads_exact, to_fraction
+from benchmark.fileio import write_text_atomic
+from benchmark.geometry.numbers import NumberError, loads_exact, to_fraction
 from benchmark.geometry.polygon import Polygon, PolygonError, polygons_intersect
 from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.limits import MAX_PROBLEM_BYTES
-from benchmark.problems.model import ID_PATTERN, SCHEMA_VERSION, SUITES, Problem
+from benchmark.problems.canonical import dumps_canonical, dumps_compact, polygon_json
+from benchmark.problems.model import ID_PATTERN, SCHEMA_VERSION, SUITES, Problem, geometry_text
 
 REQUIRED_KEYS = ("schema_version", "id", "suite", "name", "init", "goal", "obstacles", "workspace")
 
@@ -111,10 +111,6 @@ def load_problem(path: str | Path) -> Problem:
     return problem_from_dict(data, str(p))
 
 
-def _polygon_json(poly: Polygon) -> list[list[Fraction]]:
-    return [[x, y] for x, y in poly.vertices]
-
-
 def problem_to_dict(problem: Problem) -> dict[str, Any]:
     """The problem as a JSON-ready dict (numbers stay exact Fractions)."""
     return {
@@ -122,58 +118,13 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         "id": problem.id,
         "suite": problem.suite,
         "name": problem.name,
-        "init": _polygon_json(problem.init),
-        "goal": _polygon_json(problem.goal),
-        "obstacles": [_polygon_json(o) for o in problem.obstacles],
-        "workspace": _polygon_json(problem.workspace),
+        "init": polygon_json(problem.init),
+        "goal": polygon_json(problem.goal),
+        "obstacles": [polygon_json(o) for o in problem.obstacles],
+        "workspace": polygon_json(problem.workspace),
         "source": problem.source,
         "difficulty": problem.difficulty,
     }
-
-
-def _scalar(value: Any) -> str:
-    import json
-
-    if value is None:
-        return "null"
-    if value is True:
-        return "true"
-    if value is False:
-        return "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, Fraction):
-        return format_decimal(value)
-    if isinstance(value, Decimal):
-        return format_decimal(Fraction(value))
-    if isinstance(value, float):
-        raise TypeError("binary floats are never written; convert to Fraction first")
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    raise TypeError(f"cannot write {type(value).__name__}")
-
-
-def dumps_canonical(value: Any, indent: int = 0) -> str:
-    """Canonical JSON: sorted keys, exact shortest decimals, lists of scalars on one line."""
-    pad = "  " * (indent + 1)
-    end = "  " * indent
-    if isinstance(value, dict):
-        if not value:
-            return "{}"
-        items = [f"{pad}{_scalar(str(k))}: {dumps_canonical(value[k], indent + 1)}"
-                 for k in sorted(value)]
-        return "{\n" + ",\n".join(items) + "\n" + end + "}"
-    if isinstance(value, (list, tuple)):
-        if not value:
-            return "[]"
-        if all(not isinstance(v, (dict, list, tuple)) for v in value):
-            return "[" + ", ".join(_scalar(v) for v in value) + "]"
-        if all(isinstance(v, (list, tuple)) and all(not isinstance(w, (dict, list, tuple))
-                                                     for w in v) for v in value) and len(value) <= 12:
-            return "[" + ", ".join(dumps_canonical(v, indent + 1) for v in value) + "]"
-        items = [pad + dumps_canonical(v, indent + 1) for v in value]
-        return "[\n" + ",\n".join(items) + "\n" + end + "]"
-    return _scalar(value)
 
 
 _DUMPED: IdentityCache = {}
@@ -193,33 +144,17 @@ def _dump(problem: Problem) -> str:
 
 def write_problem(problem: Problem, path: str | Path) -> None:
     """Write the canonical file atomically (a temp file, then a rename)."""
-    from benchmark.fileio import write_text_atomic
-
     write_text_atomic(Path(path), dump_problem(problem))
-
-
-def geometry_text(problem: Problem) -> str:
-    """The canonical text of the geometry alone, for hashing."""
-    d = problem_to_dict(problem)
-    return dumps_canonical({k: d[k] for k in ("init", "goal", "obstacles", "workspace")})
 
 
 __all__ = [
     "SUITES",
     "dump_problem",
     "dumps_canonical",
+    "dumps_compact",
+    "geometry_text",
     "load_problem",
     "problem_from_dict",
     "problem_to_dict",
     "write_problem",
 ]
-
-
-def dumps_compact(value: Any) -> str:
-    """One-line JSON with exact numbers (Fractions/Decimals as shortest decimals), sorted keys."""
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{_scalar(str(k))}: {dumps_compact(value[k])}"
-                               for k in sorted(value)) + "}"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(dumps_compact(v) for v in value) + "]"
-    return _scalar(value)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from benchmark.geometry.polygon import Polygon
+from benchmark.problems.canonical import dumps_canonical, polygon_json
 
 SCHEMA_VERSION = 1
 ID_PATTERN = re.compile(r"\A[a-z0-9-]+\Z")  # \Z: no trailing newline sneaks through
@@ -36,6 +37,11 @@ class Problem:
 
     def geometry_hash(self) -> str:
         """sha256 of the exact geometry alone (no id, name or metadata)."""
-        from benchmark.problems.io import geometry_text
-
         return hashlib.sha256(geometry_text(self).encode()).hexdigest()
+
+
+def geometry_text(problem: Problem) -> str:
+    """The canonical text of the geometry alone, for hashing."""
+    return dumps_canonical({"init": polygon_json(problem.init), "goal": polygon_json(problem.goal),
+                            "obstacles": [polygon_json(o) for o in problem.obstacles],
+                            "workspace": polygon_json(problem.workspace)})

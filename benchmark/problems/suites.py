@@ -15,6 +15,7 @@ from functools import cache
 from pathlib import Path
 
 from benchmark.errors import BadInputError, UnknownProblemError
+from benchmark.fileio import write_text_atomic
 from benchmark.problems.io import dump_problem, dumps_canonical, load_problem
 from benchmark.problems.model import SUITES, Problem
 
@@ -89,14 +90,14 @@ def write_suite(suite: str, problems: list[Problem], *, with_difficulty: bool = 
     """Maintainer helper: write a suite folder (problem files + index), difficulty included."""
     from dataclasses import replace
 
-    from benchmark.fileio import write_text_atomic
-
     out = folder or DATA_DIR / suite
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob("*.json"):
         old.unlink()
     for problem in problems:
         if with_difficulty:
+            # Deferred for start-up cost: the planner (numpy and the checker) is needed only
+            # to write a suite, never to read one.
             from benchmark.planner import difficulty_of
 
             problem = replace(problem, difficulty=difficulty_of(problem))

@@ -28,6 +28,7 @@ from benchmark.hints.bundle import Hints
 from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.problems.model import Problem
 from benchmark.prompts.example import EXAMPLE_PATH, EXAMPLE_PROBLEM
+from benchmark.prompts.json_answer import format_json_path
 
 TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
 JSON_TEMPLATE_DIR = TEMPLATE_DIR / "json"
@@ -105,8 +106,6 @@ class _FormatLoader(jinja2.BaseLoader):
 
 
 def _format_json_path(points: Sequence[Point]) -> str:
-    from benchmark.prompts.json_answer import format_json_path
-
     return format_json_path(points)
 
 

@@ -31,7 +31,7 @@ import functools
 import json
 from typing import Any
 
-from benchmark.prompts.json_answer import ANSWER_SCHEMA, SCHEMA_DESCRIPTION, SCHEMA_NAME
+from benchmark.prompts.json_answer import ANSWER_SCHEMA, SCHEMA_DESCRIPTION, SCHEMA_NAME, dumps_raw, loads_raw
 from benchmark.providers.base import Message, ModelReply, ModelRequest
 from benchmark.providers.http_model import (
     Failure,
@@ -109,8 +109,6 @@ def request_body(model: str, request: ModelRequest) -> dict[str, Any]:
 def _tool_answer(text: str) -> tuple[str, str] | None:
     """(the raw JSON of the answer tool call's input, the call id), read from the body's text
     with every number as written (the SDK would decode them into floats)."""
-    from benchmark.prompts.json_answer import dumps_raw, loads_raw
-
     try:
         blocks = loads_raw(text)["content"]
     except Exception:  # noqa: BLE001 - any unreadable body is simply not a tool answer
@@ -163,6 +161,10 @@ class AnthropicModel(HttpChatModel):
 
     def request_body(self, request: ModelRequest) -> dict[str, Any]:
         return request_body(self.model, request)
+
+    def probe_request(self) -> tuple[str, dict[str, str]]:
+        return (self.base_url.rstrip("/") + "/v1/models",
+                {"x-api-key": self._key, "anthropic-version": "2023-06-01"})
 
     def _attempt(self, request: ModelRequest, body: dict[str, Any]) -> ModelReply | Failure:
         anthropic = self._anthropic

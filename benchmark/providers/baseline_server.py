@@ -142,6 +142,13 @@ def list_models(server: BaselineServer, ctx: RequestContext) -> Response:
     return json_response(200, {"object": "list", "data": [_model_object(m) for m in MODEL_IDS]})
 
 
+def list_gemini_models(server: BaselineServer, ctx: RequestContext) -> Response:
+    """Gemini's model list (`GET /v1beta/models`), as `record` asks for it before it starts."""
+    return json_response(200, {"models": [{"name": f"models/{m}", "displayName": m,
+                                           "supportedGenerationMethods": ["generateContent"]}
+                                          for m in MODEL_IDS]})
+
+
 def get_model(server: BaselineServer, ctx: RequestContext) -> Response:
     model = ctx.params["model"]
     if resolve_model(model, ctx.aliases) is None:
@@ -173,6 +180,7 @@ ROUTES: list[Route] = [
     _route("POST", r"/(?P<version>v1beta|v1)/models/(?P<model>[^/:]+):generateContent",
            chat_endpoint(GEMINI), GEMINI),
     _route("GET", r"(?:/v1)?/models", list_models),
+    _route("GET", r"/v1beta/models", list_gemini_models, GEMINI),
     _route("GET", r"(?:/v1)?/models/(?P<model>[^/]+)", get_model),
     _route("GET", r"/health", health),
 ]

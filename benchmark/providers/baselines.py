@@ -129,6 +129,7 @@ class BaselineModel:
             path = [inner_point(problem.init), inner_point(problem.goal)]
             why = "A straight line from the centre of the start set to the centre of the goal set."
         elif self.kind == "oracle":
+            # Deferred for start-up cost: only the oracle plans (numpy and the checker).
             from benchmark.planner import solve
 
             statement = _problem_prompt(request)  # the chat protocol states it only once
@@ -170,10 +171,3 @@ class BaselineModel:
         n = rng.randint(2, 6)
         return [(x0 + (x1 - x0) * Fraction(rng.randint(0, 1000), 1000),
                  y0 + (y1 - y0) * Fraction(rng.randint(0, 1000), 1000)) for _ in range(n)]
-
-
-def make_model(name: str, base_url: str | None = None):  # type: ignore[no-untyped-def]
-    """Kept for callers of the first API: see `benchmark.providers.registry.make_model`."""
-    from benchmark.providers.registry import make_model as make
-
-    return make(name, base_url)

@@ -34,6 +34,7 @@ import re
 from typing import Any
 
 from benchmark.errors import BadInputError
+from benchmark.prompts.json_answer import ANSWER_SCHEMA
 from benchmark.providers.base import Message, ModelReply, ModelRequest
 from benchmark.providers.http_model import (
     Failure,
@@ -76,8 +77,6 @@ def generation_config(request: ModelRequest) -> dict[str, Any]:
     if request.seed is not None:
         config["seed"] = request.seed
     if request.answer_format == "json":
-        from benchmark.prompts.json_answer import ANSWER_SCHEMA
-
         config["responseJsonSchema"] = ANSWER_SCHEMA
         config["responseMimeType"] = "application/json"
     return config
@@ -113,8 +112,6 @@ def sdk_config(request: ModelRequest) -> Any:
     if request.seed is not None:
         settings["seed"] = request.seed
     if request.answer_format == "json":
-        from benchmark.prompts.json_answer import ANSWER_SCHEMA
-
         settings["response_mime_type"] = "application/json"
         settings["response_json_schema"] = ANSWER_SCHEMA
     return types.GenerateContentConfig(
@@ -181,6 +178,9 @@ class GeminiModel(HttpChatModel):
 
     def request_body(self, request: ModelRequest) -> dict[str, Any]:
         return request_body(request)
+
+    def probe_request(self) -> tuple[str, dict[str, str]]:
+        return (f"{self.base_url.rstrip('/')}/{API_VERSION}/models", {"x-goog-api-key": self._key})
 
     def _attempt(self, request: ModelRequest, body: dict[str, Any]) -> ModelReply | Failure:
         errors, httpx2 = self._errors, self._httpx

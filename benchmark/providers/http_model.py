@@ -100,10 +100,18 @@ class HttpChatModel:
         self.call_budget = call_budget
         self.calls = 0
         self.last_body: dict[str, Any] | None = None
+        # (kind, message) of the last attempt that failed for good, e.g. ("connection", ...):
+        # the recorder stops a run whose server is gone instead of failing every episode.
+        self.last_failure: tuple[str, str] | None = None
+        # Called before each retry with (retry number, retries allowed, reason, wait in s),
+        # so the recorder can show retries as they happen.
+        self.on_retry: Callable[[int, int, str, float], None] | None = None
         key, source = resolve_api_key(self.key_variables, self.base_url, self.default_base_url,
                                       replay=replay, what=self.server_kind, key_env=key_env)
         if source is not None:  # an echoed key is redacted wherever a reply is kept
             register_secret(key)
+        self.key_source = source  # the variable the key came from (None: the dummy key)
+        self._key = key  # for `probe_request` only; never printed or stored
         self.client = self._make_client(key)
 
     # --- provided by each provider --------------------------------------------------------
@@ -118,6 +126,11 @@ class HttpChatModel:
         raise NotImplementedError
 
     def _attempt(self, request: ModelRequest, body: dict[str, Any]) -> ModelReply | Failure:
+        raise NotImplementedError
+
+    def probe_request(self) -> tuple[str, dict[str, str]]:
+        """(URL, headers) of the cheapest request that shows the server is there and takes the
+        key: a GET of the provider's model list, with the key header its SDK sends."""
         raise NotImplementedError
 
     # --- the loop ---------------------------------------------------------------------------
@@ -142,10 +155,14 @@ class HttpChatModel:
             kind, message, retry_after, retryable = outcome
             last_error = message
             if not retryable or attempt == retries:
+                self.last_failure = (kind, message)
                 self.hooks.on_final_failure(kind, body, message)
                 raise ProviderError(message)
             self.hooks.discard_attempt()
-            self.sleep(self.policy.wait_s(attempt + 1, retry_after))
+            wait = self.policy.wait_s(attempt + 1, retry_after)
+            if self.on_retry is not None:
+                self.on_retry(attempt + 1, retries, message, wait)
+            self.sleep(wait)
         raise ProviderError(last_error)
 
 

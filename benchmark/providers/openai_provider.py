@@ -17,6 +17,7 @@ import functools
 import json
 from typing import Any
 
+from benchmark.prompts.json_answer import ANSWER_SCHEMA, SCHEMA_NAME
 from benchmark.providers.base import Message, ModelReply, ModelRequest
 from benchmark.providers.http_model import (
     DUMMY_KEY,
@@ -63,8 +64,6 @@ def request_body(model: str, request: ModelRequest) -> dict[str, Any]:
 def response_format(dialect: str) -> dict[str, Any]:
     """`response_format` for a JSON answer: OpenAI's strict `json_schema` form, or the
     `json_object` + `schema` form that llama-cpp-python's server turns into a grammar."""
-    from benchmark.prompts.json_answer import ANSWER_SCHEMA, SCHEMA_NAME
-
     if dialect == "llama-cpp":
         return {"type": "json_object", "schema": ANSWER_SCHEMA}
     return {"type": "json_schema",
@@ -93,6 +92,9 @@ class OpenAIModel(HttpChatModel):
 
     def request_body(self, request: ModelRequest) -> dict[str, Any]:
         return request_body(self.model, request)
+
+    def probe_request(self) -> tuple[str, dict[str, str]]:
+        return (self.base_url.rstrip("/") + "/models", {"Authorization": f"Bearer {self._key}"})
 
     def _attempt(self, request: ModelRequest, body: dict[str, Any]) -> ModelReply | Failure:
         """One HTTP attempt: a reply, or (kind, message, retry_after, retryable)."""

@@ -16,6 +16,7 @@ from benchmark.errors import BadInputError
 from benchmark.geometry.numbers import to_fraction
 from benchmark.geometry.polygon import Point, Polygon
 from benchmark.problems.model import Problem
+from benchmark.prompts.json_answer import parse_json_answer
 
 _NUM = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _POINT = re.compile(rf"\(\s*({_NUM})\s*,\s*({_NUM})\s*\)")
@@ -93,8 +94,6 @@ def read_feedback(prompt: str) -> FeedbackReading | None:
         r.previous_path = _points(m.group(1))
     m = re.search(r'^(\{"path": .*\})$', previous, re.M)  # the json answer format
     if m:
-        from benchmark.prompts.json_answer import parse_json_answer
-
         r.previous_path = list(parse_json_answer(m.group(1)))
     r.parse_error = "Your answer could not be read" in prompt
     if "Start: the first waypoint" in prompt:

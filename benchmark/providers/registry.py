@@ -60,6 +60,7 @@ def make_model(name: str, base_url: str | None = None, *, key_env: str | None = 
     given, see `http_model.resolve_api_key`)."""
     provider, model = split_name(name)
     if provider == "baseline":
+        # Deferred for start-up cost: a recording or a replay never loads the baselines.
         from benchmark.providers.baselines import BaselineModel
 
         return BaselineModel(model)

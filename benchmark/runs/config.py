@@ -218,3 +218,47 @@ class RunConfig:
             return None
         digest = hashlib.sha256(f"{self.seed}:{problem_id}:{trial}".encode()).digest()
         return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
+
+
+# Which flag sets each field of RunConfig (`hints` and `preset` are both `--hints`).
+CONFIG_FLAGS = {"model": "--model", "suites": "--suite", "problems": "--problem",
+                "trials": "--trials", "max_feedback": "--max-feedback", "hints": "--hints",
+                "preset": "--hints", "free_space_slices": "--free-space-slices",
+                "protocol": "--protocol", "engine": "--engine",
+                "workspace_check": "--no-workspace", "temperature": "--temperature",
+                "max_tokens": "--max-tokens", "seed": "--seed", "base_url": "--base-url",
+                "extra": "extra settings", "fine_tuned_on": "--fine-tuned-on",
+                "answer_format": "--answer-format", "structured_dialect": "--structured-dialect"}
+
+
+def _shown(key: str, config: RunConfig) -> str:
+    value = getattr(config, key)
+    if key in ("hints", "preset"):
+        return config.preset
+    if key == "workspace_check":
+        return "the workspace checked" if value else "--no-workspace"
+    if key in ("trials", "max_feedback") and value is None:
+        return "the per-suite default"
+    if key == "fine_tuned_on" and value:
+        return f"{value['dataset']} (sha256 {value['sha256'][:12]})"
+    if value is None:
+        return "not set"
+    if isinstance(value, tuple):
+        return ", ".join(value) if value else "none"
+    return clip(value)
+
+
+def config_differences(recorded: RunConfig, requested: RunConfig) -> list[str]:
+    """One line per setting that differs, `--flag: recorded X, requested Y`, in the order of
+    RunConfig's fields (for a refused `--resume`)."""
+    out: list[str] = []
+    seen: set[str] = set()
+    for key in RunConfig.__dataclass_fields__:
+        if getattr(recorded, key) == getattr(requested, key):
+            continue
+        flag = CONFIG_FLAGS.get(key, key)
+        if flag in seen:
+            continue
+        seen.add(flag)
+        out.append(f"{flag}: recorded {_shown(key, recorded)}, requested {_shown(key, requested)}")
+    return out

@@ -17,6 +17,7 @@ from benchmark import BENCHMARK_VERSION, __version__
 from benchmark.problems.io import dump_problem
 from benchmark.problems.model import Problem
 from benchmark.problems.suites import suite_hash
+from benchmark.prompts.json_answer import schema_sha256
 from benchmark.prompts.render import template_hash
 
 # Packages whose version can change a verdict, a prompt, an image or a recorded request.
@@ -105,8 +106,6 @@ def build_manifest(problems: list[Problem], suites: tuple[str, ...],
         "date": run_date(),
     }
     if answer_format != "text":
-        from benchmark.prompts.json_answer import schema_sha256
-
         manifest["answer_format"] = answer_format
         manifest["answer_schema_sha256"] = schema_sha256()
     return manifest

@@ -19,6 +19,9 @@ from benchmark.jsonio import loads_json, read_json_file
 from benchmark.problems.model import Problem
 from benchmark.problems.suites import load_suite, resolve_problem
 from benchmark.runs.config import RunConfig
+from benchmark.runs.manifest import build_manifest
+from benchmark.runs.metrics import aggregate
+from benchmark.text import clip
 
 RUN_SCHEMA_VERSION = 1
 
@@ -135,8 +138,6 @@ def execute_run(
     | None = None,
 ) -> dict[str, Any]:
     """Run every (problem, trial) episode, writing transcripts as they finish, then run.json."""
-    from benchmark.runs.manifest import build_manifest
-    from benchmark.runs.metrics import aggregate
 
     problems = select_problems(config)
     rd = RunDir(run_dir)
@@ -179,8 +180,6 @@ def all_errors(doc: dict[str, Any]) -> bool:
 
 def first_error(run_dir: Path, doc: dict[str, Any]) -> str:
     """The provider error of the run's first episode, from its transcript, for a message."""
-    from benchmark.text import clip
-
     first = (doc.get("episodes") or [{}])[0]
     try:
         error = read_json(episode_path(run_dir, first["problem"], first["trial"])).get("error")

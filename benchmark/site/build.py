@@ -36,7 +36,10 @@ from markupsafe import Markup
 from benchmark.errors import BadInputError
 from benchmark.paper.tables import PaperTables, load_tables
 from benchmark.problems.model import Problem
-from benchmark.site import comparisons, pages
+from benchmark.problems.suites import get_problem
+from benchmark.runs import inference
+from benchmark.runs.metrics import stats
+from benchmark.site import comparisons, pages, svg
 from benchmark.site.board import SuiteSection, build_board
 from benchmark.site.collect import RunSource
 from benchmark.site.episode_pages import EpisodePages, Images
@@ -171,8 +174,6 @@ def _existing(out: Path) -> tuple[dict[str, int], set[str]]:
 def clear_caches() -> None:
     """Forget every value a build remembers (maps, numbers, bootstrap draws), so that a
     benchmark's repeated builds in one process each start cold, as a `site build` does."""
-    from benchmark.runs import inference
-    from benchmark.site import svg
 
     svg.clear_caches()
     inference._bootstrap_of.cache_clear()
@@ -337,10 +338,11 @@ def submission_guide() -> Markup | None:
 
 
 def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
-               log: Log = lambda _m: None) -> BuildReport:
+               log: Log = lambda _m: None, repository: str | None = None) -> BuildReport:
     """Write the whole site for `sources` into `out` (see the module docstring). With `jobs`
     > 1 the episode pages are rendered by this process and `jobs - 1` workers (the same bytes;
-    see `benchmark.site.episode_pages`)."""
+    see `benchmark.site.episode_pages`). `repository`: where runs are submitted (see
+    `benchmark.site.repository`; None when unknown, and the submit page says so)."""
     paper = load_tables()
     _prepare(out)  # a folder that is not a previous build is refused before any work
     runs = site_runs(sources)
@@ -357,7 +359,8 @@ def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
         w.text("leaderboard.json", board_json)
         w.text("leaderboard.csv", board_csv)
         w.page("index.html", "index.html.j2", **pages.index_context(sections, runs, paper))
-        w.page("submit.html", "submit.html.j2", guide=submission_guide())
+        w.page("submit.html", "submit.html.j2", guide=submission_guide(),
+               repository=repository)
         w.page("paper.html", "paper.html.j2", **pages.paper_context(runs, paper))
         for run in runs:
             w.page(f"runs/{run.id}/index.html", "run.html.j2",
@@ -376,8 +379,6 @@ def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
 def _problems(runs: Sequence[SiteRun]) -> dict[str, Problem | None]:
     """Every handcrafted problem (the paper view links them all), then every other problem
     some run attempted, from the first run that has it (None where it cannot be loaded)."""
-    from benchmark.problems.suites import get_problem
-
     problems: dict[str, Problem | None] = {pid: get_problem(pid)
                                            for pid in pages.HANDCRAFTED_ORDER}
     for run in runs:
@@ -416,6 +417,4 @@ def _other_pages(w: _Writer, runs: Sequence[SiteRun], sections: Sequence[SuiteSe
 
 
 def _pooled(runs: Sequence[SiteRun], problem_id: str) -> dict[str, Any]:
-    from benchmark.runs.metrics import stats
-
     return stats([e for r in runs for e in r.episodes_of(problem_id)])

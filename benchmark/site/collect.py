@@ -31,8 +31,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from benchmark import verify_cache
 from benchmark.errors import BadInputError, HintbenchError
 from benchmark.jsonio import JsonDepthError, loads_json, read_json_file
+from benchmark.paper.transcripts import recheck
+from benchmark.problems.suites import load_suite
+from benchmark.recording.pools import run_providers, two_at_a_time, worker_pool
+from benchmark.sealing import run_hash
+from benchmark.verify import verify_run
 
 __all__ = ["RunSource", "find_run_paths", "collect_runs"]
 
@@ -102,8 +108,6 @@ def find_run_paths(paths: Sequence[Path] | None) -> list[Path]:
 def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
     """Re-check a transcribed run (`benchmark.paper.transcripts.recheck`) from its stored
     paths against the shipped problems: None when it holds, else the first difference."""
-    from benchmark.paper.transcripts import recheck
-    from benchmark.problems.suites import load_suite
 
     transcripts = {}
     for e in doc.get("episodes") or []:
@@ -125,8 +129,6 @@ def recheck_transcribed(path: Path, doc: dict[str, Any]) -> str | None:
 def _recheck_once(path: Path, doc: dict[str, Any]) -> str | None:
     """`recheck_transcribed`, unless the cache holds a pass of exactly these files under
     exactly this hintbench; a pass is stored."""
-    from benchmark import verify_cache
-
     key = verify_cache.recheck_key(path)
     if verify_cache.rechecked(path, key):
         return None
@@ -149,9 +151,6 @@ def _verify_missing(docs: dict[Path, dict[str, Any]], jobs: int, log: Log
     of every other complete recorded run, by path. With several workers two runs are verified
     at once, as `hintbench verify` does: one run's checks in this process overlap the other's
     episodes in the pool. A failure fails only its own run (the site shows it as failed)."""
-    from benchmark import verify_cache
-    from benchmark.recording import run_providers, two_at_a_time, worker_pool
-    from benchmark.verify import verify_run
 
     todo: list[Path] = []
     passed: dict[Path, tuple[Path, str]] = {}
@@ -186,8 +185,6 @@ def _verify_missing(docs: dict[Path, dict[str, Any]], jobs: int, log: Log
 
 
 def _collect(paths: Sequence[Path], jobs: int, log: Log) -> list[RunSource]:
-    from benchmark.sealing import run_hash
-
     sources: list[RunSource] = []
     docs = {path: _read(path) for path in paths}  # every run.json is read once
     failures, entries = _verify_missing(docs, jobs, log)

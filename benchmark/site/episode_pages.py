@@ -24,6 +24,7 @@ from typing import Any
 from markupsafe import Markup
 
 from benchmark.problems.model import Problem
+from benchmark.recording import pools  # a module reference: tests swap its process_pool
 from benchmark.site import pages
 from benchmark.site.episodes import episode_context
 from benchmark.site.rendering import Renderer
@@ -73,6 +74,7 @@ class Images:
             return recorded.read_bytes()
         if problem is None:
             return None
+        # Deferred for start-up cost: Pillow, only for episodes whose prompts showed an image.
         from benchmark.hints.image import render_map
 
         turns = transcript.get("turns") or []
@@ -251,11 +253,9 @@ class _Feeder(threading.Thread):
             return self.work.popleft()
 
     def run(self) -> None:
-        from benchmark.recording import process_pool
-
         outstanding: dict[Future[Any], Chunk] = {}
         try:
-            with process_pool(self.workers, _MODULES, _init_worker, self.setup_args) as pool:
+            with pools.process_pool(self.workers, _MODULES, _init_worker, self.setup_args) as pool:
                 while True:
                     while len(outstanding) < 2 * self.workers:
                         chunk = self.take()

@@ -22,6 +22,7 @@ from benchmark.runs.metrics import (
 )
 from benchmark.runs.table import display_name
 from benchmark.site.charts import failure_chart, obstacle_chart, success_at_k_chart
+from benchmark.site.comparisons import interval_points, pair_file, signed_points
 from benchmark.site.formatting import count, fixed, interval, p_value, percent
 from benchmark.site.runinfo import SiteRun, reproduce_command
 from benchmark.site.svg import map_svg
@@ -148,8 +149,6 @@ def board_row(row: Row, kind: str, suite: str) -> dict[str, Any]:
 
 
 def track_context(table: TrackTable) -> dict[str, Any]:
-    from benchmark.site.comparisons import interval_points, signed_points
-
     rows = ([board_row(r, "ranked", table.suite) for r in table.ranked]
             + [board_row(r, "reference", table.suite) for r in table.references]
             + [board_row(r, "unranked", table.suite) for r in table.unranked])
@@ -169,8 +168,6 @@ def track_context(table: TrackTable) -> dict[str, Any]:
 
 def format_effect_context(effect: dict[str, Any], suite: str) -> dict[str, Any]:
     """One row of "does structured output help?": json minus text, in percentage points."""
-    from benchmark.site.comparisons import interval_points, signed_points
-
     js, text, test = effect["json"], effect["text"], effect["test"]
     score = {r.id: r.suite_score(suite) for r in (js, text)}
     return {"model": effect["model"], "preset": effect["preset"],
@@ -377,8 +374,6 @@ def _obstacle_points(run: SiteRun) -> list[tuple[int, int, int, Sequence[float] 
 
 def _tracks_of(run: SiteRun, sections: Sequence[SuiteSection]) -> list[dict[str, Any]]:
     """The run's place in every track table it appears in, with its comparisons there."""
-    from benchmark.site.comparisons import interval_points, pair_file
-
     out = []
     for sec in sections:
         for table in sec.tables:

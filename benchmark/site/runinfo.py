@@ -12,8 +12,11 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from benchmark.errors import HintbenchError
 from benchmark.jsonio import JsonDepthError, loads_json
+from benchmark.problems.io import load_problem
 from benchmark.problems.model import Problem
+from benchmark.problems.suites import get_problem
 from benchmark.runs import inference
 from benchmark.site.collect import RunSource
 from benchmark.site.formatting import slug as make_slug
@@ -264,9 +267,6 @@ def site_runs(sources: Sequence[RunSource]) -> list[SiteRun]:
 
 def load_problem_for(run: SiteRun, problem_id: str) -> Problem | None:
     """The problem an episode ran on: a shipped id, or a problem file the run carries."""
-    from benchmark.errors import HintbenchError
-    from benchmark.problems.io import load_problem
-    from benchmark.problems.suites import get_problem
 
     try:
         return get_problem(problem_id)

@@ -31,6 +31,7 @@ from markupsafe import Markup, escape
 from benchmark.hints.image import grid_step
 from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.problems.model import Problem
+from benchmark.site import formatting
 from benchmark.site.formatting import coord, coord_neg
 
 __all__ = ["DrawnPath", "Frame", "frame", "base_defs", "map_svg", "proposal_grey", "exact_number",
@@ -170,7 +171,6 @@ def clear_caches() -> None:
     _BASE_CACHE.clear()
     exact_number.cache_clear()
     _exact_path.cache_clear()
-    from benchmark.site import formatting
 
     formatting._coord.cache_clear()
 

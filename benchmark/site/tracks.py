@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from benchmark import BENCHMARK_VERSION
+from benchmark.problems.model import SUITES
+from benchmark.problems.suites import suite_hash, suite_ids
 from benchmark.runs.config import SUITE_DEFAULTS
 
 __all__ = ["STANDARD", "Track", "differences", "is_reference", "standard_track", "track_of"]
@@ -87,8 +89,6 @@ def problems_key(suite_hash: str | None, problem_ids: Sequence[str]) -> str:
 def shipped_problems_key(suite: str) -> str | None:
     """The problems key of a whole shipped suite as this hintbench ships it (None for a suite
     that is not shipped)."""
-    from benchmark.problems.model import SUITES
-    from benchmark.problems.suites import suite_hash, suite_ids
 
     if suite not in SUITES:
         return None

@@ -18,6 +18,7 @@ llama-cpp-python's dialect (`{"type": "json_object", "schema": {...}}`) is not O
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from typing import Any
 
 __all__ = ["LLAMA_CPP_EXTENSION", "declared_parameters", "sdk_body_errors",
@@ -48,7 +49,7 @@ def declared_parameters() -> frozenset[str]:
 class _LazyItemsError(Exception):
     """A lazily validated item failed; carries its path and pydantic's errors."""
 
-    def __init__(self, where: tuple[Any, ...], errors: list[dict[str, Any]]):
+    def __init__(self, where: tuple[Any, ...], errors: Sequence[Any]):
         super().__init__(where)
         self.where, self.errors = where, errors
 

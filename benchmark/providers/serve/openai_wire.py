@@ -57,6 +57,8 @@ def answer_format(raw: Any) -> str:
 def check_parameters(body: dict[str, Any]) -> None:
     """400, as OpenAI answers, for a key the SDK's parameters do not declare, and for a strict
     `json_schema` that breaks OpenAI's strict-mode rules (see `openai_params`)."""
+    # Deferred for start-up cost: the openai SDK's parameter types, loaded on the first chat
+    # request rather than when the server starts.
     from benchmark.providers.serve.openai_params import declared_parameters, strict_schema_errors
 
     unknown = sorted(k for k in body if k not in declared_parameters())

@@ -170,6 +170,7 @@ def decode_png_data_url(url: Any, where: str) -> ImagePart:
 def decode_png_base64(data: Any, where: str, *, urlsafe: bool = False,
                        bad_base64_code: str = "invalid_image") -> ImagePart:
     """A base64 PNG (also URL-safe base64 when `urlsafe`) as an ImagePart, or a 400."""
+    # Deferred for start-up cost: Pillow, only for a request that carries an image.
     from PIL import Image, UnidentifiedImageError
 
     from benchmark.hints.image import pixel_digest
