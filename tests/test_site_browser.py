@@ -123,16 +123,15 @@ def test_sort_filter_link_and_follow_to_an_episode(site, browser, tmp_path):
     page.goto((site / "index.html").as_uri())
     assert page.locator("#filters").is_visible()  # the script ran and showed the filters
     table = _track_table(page, "random", True)
-    # S% sorts descending first; N (lower is better) ascending first.
+    # S% sorts descending first; N (a mean over successes only) cannot be sorted on.
     s_header = table.locator("thead th", has_text="S%").first
     s_header.locator("button.sort").click()
     assert s_header.get_attribute("aria-sort") == "descending"
     values = [float(v) for v in table.locator("tbody tr td:nth-child(5)")
               .evaluate_all("cells => cells.map(c => c.dataset.sort)")]
     assert values == sorted(values, reverse=True)
-    n_header = table.locator("thead th").filter(has_text="N").nth(1)
-    n_header.locator("button.sort").click()
-    assert n_header.get_attribute("aria-sort") == "ascending"
+    n_header = table.locator("thead th").filter(has_text="over successes").first
+    assert n_header.locator("button.sort").count() == 0
     # Filters are kept in the address, so a filtered view can be linked.
     page.select_option("select[data-filter=model]", "acme-planner")
     assert "model=acme-planner" in page.url

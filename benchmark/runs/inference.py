@@ -41,9 +41,11 @@ __all__ = [
     "EXACT_LIMIT",
     "Interval",
     "clopper_pearson",
+    "differing_problems",
     "holm",
     "paired_difference_interval",
     "problem_rates",
+    "problem_spl",
     "score",
     "score_interval",
     "seed_from",
@@ -73,6 +75,37 @@ def problem_rates(episodes: Iterable[Mapping[str, Any]]) -> dict[str, dict[str, 
         cell[1] += 1
     return {suite: {p: Fraction(k, n) for p, (k, n) in sorted(problems.items())}
             for suite, problems in counts.items()}
+
+
+SPL_DIGITS = 6  # an episode's SPL is rounded to the precision of its recorded length ratio
+
+
+def problem_spl(episodes: Iterable[Mapping[str, Any]]) -> dict[str, dict[str, Fraction] | None]:
+    """suite -> problem -> mean SPL over that problem's non-error trials (None for a suite with a
+    success whose oracle length is unknown: its SPL cannot be computed).
+
+    An episode's SPL is S * l* / max(l, l*) = 1 / max(1, length_ratio) for a success (the ratio
+    is l / l*, recorded with the episode from the problem's oracle length) and 0 for a failure.
+    It is rounded to 6 decimals, the ratio's own precision, so that the per-problem values share
+    a small denominator and the bootstrap stays on exact integers."""
+    sums: dict[str, dict[str, list[Fraction]]] = {}
+    unknown: set[str] = set()
+    for e in episodes:
+        if e.get("outcome") not in ("success", "failure"):
+            continue
+        suite = str(e["suite"])
+        value = Fraction(0)
+        if e["outcome"] == "success":
+            ratio = e.get("length_ratio")
+            if ratio is None or isinstance(ratio, bool) or not isinstance(ratio, int | float) \
+                    or not math.isfinite(ratio) or ratio <= 0:
+                unknown.add(suite)
+                ratio = 1
+            value = round(1 / max(Fraction(1), Fraction(str(ratio))), SPL_DIGITS)
+        sums.setdefault(suite, {}).setdefault(str(e["problem"]), []).append(Fraction(value))
+    return {suite: None if suite in unknown else
+            {p: sum(v, Fraction(0)) / len(v) for p, v in sorted(problems.items())}
+            for suite, problems in sums.items()}
 
 
 def score(rates: SuiteRates) -> Fraction | None:
@@ -177,6 +210,12 @@ def _differences(a: SuiteRates, b: SuiteRates) -> dict[str, list[Fraction]]:
         if common:
             out[suite] = [a[suite][p] - b[suite][p] for p in common]
     return out
+
+
+def differing_problems(a: SuiteRates, b: SuiteRates) -> int:
+    """How many of the problems both runs have differ in their rate: the sign-flip test's
+    effective sample size (a problem with the same rate on both sides cannot move it)."""
+    return sum(1 for d in _differences(a, b).values() for x in d if x != 0)
 
 
 def paired_difference_interval(a: SuiteRates, b: SuiteRates, seed: int,

@@ -11,41 +11,26 @@ has a Holm-adjusted p >= 0.05 (Holm over that family of tests) form group 1; the
 and the procedure repeats on the rest. Every pair of ranked runs is also tested once, with
 Holm's adjustment over all pairs of the track (the comparison pages show those).
 
-"Does a hint help this model?": for a model with runs of several presets in one track, the
-paired difference of their S% over the problems both ran, with a bootstrap interval that
-resamples the same problems for both runs, and the sign-flip test's p.
-
-"Does structured output help this model?": the same paired difference between a model's json
-run and its text run of the same preset in a suite, when their tracks differ only in the answer
-format (and dialect). They are in different tracks, so this is per suite, not per table.
+The effect tables ("does a hint help?", "does structured output help?") are made by
+`benchmark.site.effects`: the structured-output one per suite, since its two arms sit in
+different tracks.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from itertools import combinations
 from typing import Any
 
 from benchmark.runs import inference
+from benchmark.site.effects import ALPHA, format_effects, preset_effects
+from benchmark.site.pairs import PairTest, pair_test
 from benchmark.site.runinfo import SUITE_ORDER, SiteRun
 from benchmark.site.tracks import Track, differences, reference_matches, standard_track
 
-__all__ = ["ALPHA", "PairTest", "SuiteSection", "TrackTable", "build_board"]
-
-ALPHA = 0.05
-
-
-@dataclass(frozen=True)
-class PairTest:
-    a: str  # site ids, a ranked above b
-    b: str
-    p: float
-    method: str  # "exact" or "monte carlo"
-    problems: int  # compared (problems with a rate on both sides)
-    difference: inference.Interval | None  # S%(a) - S%(b), paired bootstrap
-    q: float = 1.0  # Holm-adjusted over all pairs of the track
+__all__ = ["ALPHA", "PairTest", "SuiteSection", "TrackTable", "build_board", "pair_test"]
 
 
 @dataclass
@@ -53,6 +38,8 @@ class Row:
     run: SiteRun
     score: Fraction | None
     interval: inference.Interval | None
+    spl: Fraction | None = None  # success weighted by path length, mean over problems
+    spl_interval: inference.Interval | None = None
     rank: int | None = None
     tie_group: str | None = None
     note: str | None = None  # why it is not ranked
@@ -88,18 +75,9 @@ class SuiteSection:
     format_effects: list[dict[str, Any]] = field(default_factory=list)
 
 
-FORMAT_FIELDS = ("answer_format", "structured_dialect")
-
-
 def _row(run: SiteRun, suite: str) -> Row:
-    return Row(run, run.suite_score(suite), run.suite_interval(suite))
-
-
-def pair_test(a: SiteRun, b: SiteRun, suite: str) -> PairTest:
-    seed = inference.seed_from(a.content_hash, b.content_hash, suite)
-    ra, rb = {suite: a.rates.get(suite, {})}, {suite: b.rates.get(suite, {})}
-    p, method, n = inference.sign_flip_test(ra, rb, seed)
-    return PairTest(a.id, b.id, p, method, n, inference.paired_difference_interval(ra, rb, seed))
+    return Row(run, run.suite_score(suite), run.suite_interval(suite), run.suite_spl(suite),
+               run.suite_spl_interval(suite))
 
 
 def _rank_key(row: Row) -> tuple[Fraction, str]:
@@ -135,42 +113,6 @@ def _ranks(rows: list[Row]) -> None:
         row.rank = rank
 
 
-def _preset_effects(table: TrackTable) -> None:
-    rows = [r for r in (*table.ranked, *table.unranked, *table.references)
-            if r.run.status != "failed"]
-    by_model: dict[str, list[Row]] = {}
-    for r in rows:
-        by_model.setdefault(r.run.model, []).append(r)
-    for model, members in sorted(by_model.items()):
-        presets: dict[str, Row] = {}
-        for r in sorted(members, key=lambda x: (x.run.preset, x.run.id)):
-            presets.setdefault(r.run.preset, r)
-        for (pa, ra), (pb, rb) in combinations(sorted(presets.items()), 2):
-            test = pair_test(ra.run, rb.run, table.suite)
-            table.preset_effects.append({"model": model, "a": ra.run, "b": rb.run,
-                                         "preset_a": pa, "preset_b": pb, "test": test})
-
-
-def _format_effects(suite: str, runs: Sequence[SiteRun]) -> list[dict[str, Any]]:
-    """Each (model, preset) with a text run and a json run whose tracks differ only in the
-    answer format: json minus text, paired over the problems both ran."""
-    def rest(run: SiteRun) -> tuple[Any, ...]:
-        return tuple(kv for kv in run.track(suite).settings if kv[0] not in FORMAT_FIELDS)
-
-    usable = [r for r in runs if r.status != "failed" and suite in r.suite_names
-              and r.source.kind != "transcribed"]
-    out = []
-    for text in sorted((r for r in usable if r.track(suite).get("answer_format") == "text"),
-                       key=lambda r: r.id):
-        for js in sorted((r for r in usable if r.track(suite).get("answer_format") == "json"),
-                         key=lambda r: r.id):
-            if (js.model, js.preset) == (text.model, text.preset) and rest(js) == rest(text):
-                out.append({"model": text.model, "preset": text.preset, "json": js,
-                            "text": text, "dialect": js.track(suite).get("structured_dialect"),
-                            "test": pair_test(js, text, suite)})
-    return out
-
-
 def build_table(suite: str, track: Track, runs: Sequence[SiteRun],
                 references: Sequence[SiteRun]) -> TrackTable:
     """One track's table: its runs (in this track) and the matching reference rows."""
@@ -196,10 +138,10 @@ def build_table(suite: str, track: Track, runs: Sequence[SiteRun],
     for a, b in combinations(ids, 2):  # ids are in rank order, so a is ranked above b
         tests[(a, b)] = pair_test(by_id[a], by_id[b], suite)
     adjusted = inference.holm([t.p for t in tests.values()])
-    table.pairs = {k: PairTest(t.a, t.b, t.p, t.method, t.problems, t.difference, q)
-                   for (k, t), q in zip(tests.items(), adjusted, strict=True)}
+    table.pairs = {k: replace(t, q=q) for (k, t), q in zip(tests.items(), adjusted, strict=True)}
     _tie_groups(table, tests)
-    _preset_effects(table)
+    table.preset_effects = preset_effects(
+        table.suite, [r.run for r in (*table.ranked, *table.unranked)])
     return table
 
 
@@ -231,5 +173,5 @@ def build_board(runs: Sequence[SiteRun]) -> list[SuiteSection]:
                               [r for r in reference_runs if reference_matches(t, r.track(suite))])
                   for t in tracks]
         tables.sort(key=lambda t: (not t.standard, t.differs))
-        sections.append(SuiteSection(suite, tables, _format_effects(suite, runs)))
+        sections.append(SuiteSection(suite, tables, format_effects(suite, runs)))
     return sections

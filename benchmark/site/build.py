@@ -198,10 +198,29 @@ def _prepare(out: Path) -> None:
 # --- leaderboard.json / .csv ----------------------------------------------------------------
 
 CSV_COLUMNS = ("suite", "track", "standard_track", "kind", "rank", "tie_group", "id", "status",
-               "model", "preset", "served_by", "sdk", "score", "interval_lo", "interval_hi",
-               "interval_method", "problems", "episodes", "errors", "mean_N", "mean_PL",
-               "benchmark_version", "date", "not_ranked", "page")
+               "model", "preset", "served_by", "sdk", "group", "score", "interval_lo",
+               "interval_hi", "interval_method", "spl", "spl_lo", "spl_hi", "problems",
+               "episodes", "recheckable", "errors", "mean_N_over_successes",
+               "mean_PL_over_successes", "mean_waypoints_over_successes", "score_recorded",
+               "score_framework_semantics", "score_printed", "benchmark_version", "date",
+               "not_ranked", "page")
+# What a reader of leaderboard.json needs to know about some of its fields.
+FIELD_NOTES = {
+    "mean_N": "mean proposal index of the success, over the successful episodes only: it says "
+              "nothing about the failures, so it is never a ranking and has no better direction",
+    "mean_PL": "mean segments of the successful paths, over the successful episodes only: "
+               "never a ranking (a baseline that solves only easy problems has the shortest)",
+    "mean_waypoints": "mean_PL + 1 (the paper's unit), over the successful episodes only",
+    "spl": "success weighted by path length: mean over problems of the mean over their "
+           "episodes of S * l*/max(l, l*), l* the oracle's length; 0 for a failure",
+    "spl_interval": "the same problem-level bootstrap as the score's, with the same seed",
+}
 _CSV_FORMULA = ("=", "+", "-", "@", "\t", "\r")
+FORMAT_EFFECT_KEYS = ("model", "preset", "dialect", "json", "text", "json_s", "text_s",
+                      "json_format_rate", "text_format_rate", "json_last_failures",
+                      "text_last_failures", "difference", "interval", "p", "q", "differing",
+                      "verdict", "problems")
+REPORTED_METHOD = "wilson, pooled episodes"  # what the index shows for a reported row
 
 
 def _run_record(run: SiteRun) -> dict[str, Any]:
@@ -219,6 +238,9 @@ def _run_record(run: SiteRun) -> dict[str, Any]:
                               else round(float(run.suite_score(suite) or 0), 6),
                               "interval": (lambda i: i.to_json() if i else None)(
                                   run.suite_interval(suite)),
+                              "spl": _round(run.suite_spl(suite)),
+                              "spl_interval": (lambda i: i.to_json() if i else None)(
+                                  run.suite_spl_interval(suite)),
                               "problems": len(run.rates.get(suite, {}))}
                       for suite in run.suite_names},
         "episodes": o.get("n"), "successes": o.get("successes"), "errors": o.get("errors"),
@@ -240,11 +262,17 @@ def _reported_records(paper: PaperTables) -> list[dict[str, Any]]:
             "model": row["model"], "model_as_printed": row["model_as_printed"],
             "provider": row["provider"], "preset": row["preset"], "suites": row["suites"],
             "benchmark_version": "paper", "n": row["n"], "successes": row["successes"],
-            "success_rate": row["s_sort"], "mean_N": None if row["N_sort"] < 0 else row["N_sort"],
-            "mean_waypoints": None if row["wp_sort"] < 0 else row["wp_sort"],
+            "success_rate": row["s_sort"], "mean_N": row["mean_N"],
+            "mean_waypoints": row["mean_waypoints"],
+            "interval": {"lo": row["wilson_bounds"][0], "hi": row["wilson_bounds"][1],
+                         "method": REPORTED_METHOD},
             "table": row["table"], "page": row["href"], "derived": True,
         })
     return out
+
+
+def _round(x: Any) -> float | None:
+    return None if x is None else round(float(x), 6)
 
 
 def _csv_cell(value: Any) -> str:
@@ -262,7 +290,8 @@ def _track_records(sections: Sequence[SuiteSection]) -> list[dict[str, Any]]:
                         "settings": table.track.to_json(), "differs": table.differs,
                         "problems": table.problems, "smallest_p": table.smallest_p,
                         "rows": [{k: r[k] for k in ("kind", "rank", "tie_group", "id", "status",
-                                                    "s", "interval", "method", "problems",
+                                                    "s", "interval", "method", "spl",
+                                                    "spl_interval", "problems",
                                                     "episodes", "errors", "note")}
                                  for r in ctx["rows"]],
                         "tie_groups": [{"group": g["group"], "members": g["members"]}
@@ -270,53 +299,92 @@ def _track_records(sections: Sequence[SuiteSection]) -> list[dict[str, Any]]:
     return out
 
 
-def _csv(sections: Sequence[SuiteSection], runs_by_id: dict[str, SiteRun]) -> str:
+def _csv(sections: Sequence[SuiteSection], runs_by_id: dict[str, SiteRun],
+         reported: Sequence[dict[str, Any]], transcribed: Sequence[dict[str, Any]]) -> str:
+    """Every row the index shows: the track tables, the transcribed runs' rows and the reported
+    rows, one CSV line each (a column a kind of row does not have stays empty)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
+    for values in (*_track_lines(sections, runs_by_id), *_transcribed_lines(transcribed,
+                                                                            runs_by_id),
+                   *_reported_lines(reported)):
+        writer.writerow([_csv_cell(values.get(c)) for c in CSV_COLUMNS])
+    return buf.getvalue()
+
+
+def _track_lines(sections: Sequence[SuiteSection], runs_by_id: dict[str, SiteRun]
+                 ) -> list[dict[str, Any]]:
+    out = []
     for sec in sections:
         for table in sec.tables:
+            by_id = {x.run.id: x for x in (*table.ranked, *table.references, *table.unranked)}
             for r in pages.track_context(table)["rows"]:
-                run = runs_by_id[r["id"]]
-                ivl = (table.ranked + table.references + table.unranked)
-                row = next(x for x in ivl if x.run.id == r["id"])
-                values = {
+                run, row = runs_by_id[r["id"]], by_id[r["id"]]
+                out.append({
                     "suite": sec.suite, "track": table.key, "standard_track": table.standard,
                     "kind": r["kind"], "rank": r["rank"], "tie_group": r["tie_group"],
                     "id": r["id"], "status": r["status"], "model": r["model"],
                     "preset": r["preset"], "served_by": r["served_by"], "sdk": r["sdk"],
-                    "score": None if row.score is None else round(float(row.score), 6),
-                    "interval_lo": None if row.interval is None
-                    else round(float(row.interval.lo), 6),
-                    "interval_hi": None if row.interval is None
-                    else round(float(row.interval.hi), 6),
-                    "interval_method": r["method"], "problems": r["problems"],
-                    "episodes": r["episodes"], "errors": r["errors"], "mean_N": r["N"],
-                    "mean_PL": r["PL"], "benchmark_version": run.benchmark_version,
-                    "date": run.date, "not_ranked": r["note"], "page": r["href"]}
-                writer.writerow([_csv_cell(values[c]) for c in CSV_COLUMNS])
-    return buf.getvalue()
+                    "score": _round(row.score),
+                    "interval_lo": _round(row.interval.lo) if row.interval else None,
+                    "interval_hi": _round(row.interval.hi) if row.interval else None,
+                    "interval_method": r["method"], "spl": _round(row.spl),
+                    "spl_lo": _round(row.spl_interval.lo) if row.spl_interval else None,
+                    "spl_hi": _round(row.spl_interval.hi) if row.spl_interval else None,
+                    "problems": r["problems"], "episodes": r["episodes"], "errors": r["errors"],
+                    "mean_N_over_successes": r["N"], "mean_PL_over_successes": r["PL"],
+                    "benchmark_version": run.benchmark_version, "date": run.date,
+                    "not_ranked": r["note"], "page": r["href"]})
+    return out
+
+
+def _transcribed_lines(transcribed: Sequence[dict[str, Any]], runs_by_id: dict[str, SiteRun]
+                       ) -> list[dict[str, Any]]:
+    out = []
+    for t in transcribed:
+        run = runs_by_id[t["id"]]
+        for r in t["rows"]:
+            out.append({"suite": "paper-random", "kind": "transcribed", "id": t["id"],
+                        "status": t["status"], "model": run.model, "preset": t["preset"],
+                        "served_by": run.served_by, "sdk": run.provider, "group": r["label"],
+                        "episodes": r["episodes"], "recheckable": r["recheckable"],
+                        **r["values"], "benchmark_version": run.benchmark_version,
+                        "date": run.date, "not_ranked": run.not_ranked_because,
+                        "page": t["href"]})
+    return out
+
+
+def _reported_lines(reported: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{"suite": " + ".join(r["suites"]), "kind": "reported", "id": r["id"],
+             "status": "reported", "model": r["model"], "preset": r["preset"],
+             "served_by": r["provider"], "group": f"Table {r['table']}",
+             "score": r["success_rate"], "interval_lo": r["interval"]["lo"],
+             "interval_hi": r["interval"]["hi"], "interval_method": r["interval"]["method"],
+             "episodes": r["n"], "mean_N_over_successes": r["mean_N"],
+             "mean_waypoints_over_successes": r["mean_waypoints"],
+             "benchmark_version": "paper", "not_ranked": "reported in the paper",
+             "page": r["page"]} for r in reported]
 
 
 def _leaderboard(runs: Sequence[SiteRun], paper: PaperTables,
                  sections: Sequence[SuiteSection]) -> tuple[str, str]:
+    reported = _reported_records(paper)
+    transcribed = pages.transcribed_rows(runs, paper)
     doc = {
         "schema_version": 2, "kind": LEADERBOARD_KIND,
         "note": "runs are ranked only within a track (a suite and every setting that can change "
                 "a score); statuses were earned by this build's own verification; S% is the mean "
                 "of per-problem success rates; intervals resample problems, not trials",
         "runs": [_run_record(r) for r in runs], "tracks": _track_records(sections),
-        "format_effects": [{k: e[k] for k in ("model", "preset", "dialect", "json", "text",
-                                               "json_s", "text_s", "json_format_rate",
-                                               "text_format_rate", "difference", "interval",
-                                               "p", "problems")} | {"suite": sec.suite}
+        "format_effects": [{k: e[k] for k in FORMAT_EFFECT_KEYS} | {"suite": sec.suite}
                            for sec in sections
                            for e in (pages.format_effect_context(x, sec.suite)
                                      for x in sec.format_effects)],
-        "reported": _reported_records(paper),
+        "reported": reported, "transcribed": transcribed, "field_notes": FIELD_NOTES,
     }
     text = json.dumps(doc, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
-    return text, _csv(sections, {r.id: r for r in runs})
+    return text, _csv(sections, {r.id: r for r in runs}, reported, transcribed)
 
 
 # --- episodes and images --------------------------------------------------------------------

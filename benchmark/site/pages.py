@@ -29,6 +29,7 @@ from benchmark.site.svg import map_svg
 
 if TYPE_CHECKING:
     from benchmark.site.board import Row, SuiteSection, TrackTable
+    from benchmark.site.pairs import PairTest
 
 SUITE_LABELS = {"handcrafted": "Handcrafted problems", "random": "Random problems (hintbench's "
                 "generator)", "paper-random": "The paper's random problems"}
@@ -82,13 +83,6 @@ def printed_number(x: float | None) -> str:
     return text if "." in text else f"{text}.0"
 
 
-def _num_sort(text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        return -1.0
-
-
 def episode_run(run: SiteRun) -> dict[str, Any]:
     """What an episode page shows of its run: identity and status, nothing computed from the
     board or the run's intervals (so the episode pages can start before either exists)."""
@@ -111,8 +105,6 @@ def run_row(run: SiteRun) -> dict[str, Any]:
         "score": fixed(score * 100, 1) if score is not None else "-",
         "interval": interval_text(ivl), "interval_method": ivl.method if ivl else "",
         "approximate": bool(ivl and ivl.approximate),
-        "N_sort": _num_sort(cells["N"]), "PL_sort": _num_sort(cells["PL"]),
-        "wp_sort": _num_sort(cells["wp"]), "ratio_sort": _num_sort(cells["ratio"]),
         **cells,
     }
 
@@ -140,12 +132,30 @@ def board_row(row: Row, kind: str, suite: str) -> dict[str, Any]:
         "interval": interval_text(row.interval),
         "method": row.interval.method if row.interval else "",
         "approximate": bool(row.interval and row.interval.approximate),
+        "spl": fixed(row.spl * 100, 1) if row.spl is not None else "-",
+        "spl_sort": float(row.spl) if row.spl is not None else -1.0,
+        "spl_interval": interval_text(row.spl_interval),
+        "spl_method": row.spl_interval.method if row.spl_interval else "",
+        "spl_approximate": bool(row.spl_interval and row.spl_interval.approximate),
+        # N and PL are means over the successes only: shown, never a sort key (see docs).
         "problems": n_problems, "episodes": s.get("n") or 0, "errors": s.get("errors") or 0,
-        "N": fixed(s.get("mean_N")), "N_sort": s.get("mean_N") if s.get("mean_N") is not None
-        else 1e9, "PL": fixed(s.get("mean_PL")),
-        "PL_sort": s.get("mean_PL") if s.get("mean_PL") is not None else 1e9,
+        "N": fixed(s.get("mean_N")), "PL": fixed(s.get("mean_PL")),
         "tie_group": row.tie_group or "", "fine_tuned_on": run.fine_tuned_label,
     }
+
+
+def _effect_interval(test: PairTest) -> str:
+    """The paired interval, or "-" where it has zero width (the verdict says why)."""
+    if test.difference is None or test.difference.lo == test.difference.hi:
+        return "-"
+    return interval_points(test)
+
+
+def _effect_numbers(e: dict[str, Any]) -> dict[str, Any]:
+    test = e["test"]
+    return {"interval": _effect_interval(test), "p": p_value(test.p), "q": p_value(test.q),
+            "p_raw": test.p, "p_holm": test.q, "problems": test.problems,
+            "differing": test.differing, "verdict": e["verdict"]}
 
 
 def track_context(table: TrackTable) -> dict[str, Any]:
@@ -155,10 +165,10 @@ def track_context(table: TrackTable) -> dict[str, Any]:
     effects = [{"model": e["model"], "a": e["a"].id, "b": e["b"].id,
                 "a_href": f"runs/{e['a'].id}/index.html", "b_href": f"runs/{e['b'].id}/index.html",
                 "preset_a": e["preset_a"], "preset_b": e["preset_b"],
+                "a_s": _score_text(e["a"], table.suite), "b_s": _score_text(e["b"], table.suite),
                 "difference": signed_points((e["a"].suite_score(table.suite) or 0)
                                             - (e["b"].suite_score(table.suite) or 0)),
-                "interval": interval_points(e["test"]), "p": p_value(e["test"].p),
-                "problems": e["test"].problems}
+                **_effect_numbers(e)}
                for e in table.preset_effects]
     return {"key": table.key, "suite": table.suite, "standard": table.standard,
             "differs": table.differs, "rows": rows, "effects": effects,
@@ -168,7 +178,7 @@ def track_context(table: TrackTable) -> dict[str, Any]:
 
 def format_effect_context(effect: dict[str, Any], suite: str) -> dict[str, Any]:
     """One row of "does structured output help?": json minus text, in percentage points."""
-    js, text, test = effect["json"], effect["text"], effect["test"]
+    js, text = effect["json"], effect["text"]
     score = {r.id: r.suite_score(suite) for r in (js, text)}
     return {"model": effect["model"], "preset": effect["preset"],
             "dialect": effect["dialect"] or "",
@@ -177,8 +187,23 @@ def format_effect_context(effect: dict[str, Any], suite: str) -> dict[str, Any]:
             "json_s": fixed(score[js.id] * 100, 1) if score[js.id] is not None else "-",
             "text_s": fixed(score[text.id] * 100, 1) if score[text.id] is not None else "-",
             "json_format_rate": _format_rate(js, suite), "text_format_rate": _format_rate(text, suite),
+            "json_last_failures": _last_failures(js, suite),
+            "text_last_failures": _last_failures(text, suite),
             "difference": signed_points((score[js.id] or 0) - (score[text.id] or 0)),
-            "interval": interval_points(test), "p": p_value(test.p), "problems": test.problems}
+            **_effect_numbers(effect)}
+
+
+def _score_text(run: SiteRun, suite: str) -> str:
+    score = run.suite_score(suite)
+    return fixed(score * 100, 1) if score is not None else "-"
+
+
+def _last_failures(run: SiteRun, suite: str) -> str:
+    """Why a suite's failed episodes failed at their last proposal: "collision 40, goal 3"."""
+    s = (run.results.get("suites") or {}).get(suite) or {}
+    counts = sorted(((n, reason) for reason, n in (s.get("failure_breakdown") or {}).items()
+                     if n), key=lambda x: (-x[0], x[1]))
+    return ", ".join(f"{reason} {n}" for n, reason in counts) or "none"
 
 
 def _format_rate(run: SiteRun, suite: str) -> str:
@@ -200,9 +225,10 @@ def reported_rows(paper: PaperTables) -> list[dict[str, Any]]:
                 "model_as_printed": column.model_as_printed, "provider": column.provider,
                 "preset": table.preset, "fine_tuned": column.fine_tuned,
                 "s": percent(p["successes"], p["n"]), "s_sort": p["success_rate"] or 0.0,
-                "wilson": interval(wilson), "n": p["n"], "successes": p["successes"],
+                "wilson": interval(wilson), "wilson_bounds": wilson, "n": p["n"],
+                "successes": p["successes"],
                 "N": fixed(p["mean_N"]), "wp": fixed(p["mean_waypoints"]),
-                "N_sort": p["mean_N"] or -1.0, "wp_sort": p["mean_waypoints"] or -1.0,
+                "mean_N": p["mean_N"], "mean_waypoints": p["mean_waypoints"],
                 "suites": ["handcrafted", "paper-random"], "status": "reported",
                 "href": f"paper.html#table-{table.number.lower()}",
                 "caveats": list(column.caveats),
@@ -211,6 +237,10 @@ def reported_rows(paper: PaperTables) -> list[dict[str, Any]]:
 
 
 # --- index -----------------------------------------------------------------------------------
+
+
+def _rate(k: int, n: int) -> float | None:
+    return float(round(Fraction(k, n), 6)) if n else None
 
 
 def transcribed_rows(runs: Sequence[SiteRun], paper: PaperTables) -> list[dict[str, Any]]:
@@ -230,6 +260,13 @@ def transcribed_rows(runs: Sequence[SiteRun], paper: PaperTables) -> list[dict[s
             cell = table.cell(key, compared.get("column", "")) if table else None
             rows.append({
                 "label": key, "episodes": r["episodes"], "recheckable": r["recheckable"],
+                "values": {  # the exact rates, for leaderboard.csv / .json
+                    "score": _rate(r["exact_successes"], r["recheckable"]),
+                    "score_recorded": _rate(r["framework_successes"], r["episodes"]),
+                    "score_framework_semantics": _rate(r["framework_semantics_successes"],
+                                                       r["recheckable"]),
+                    "score_printed": None if cell is None or cell.s_pct is None
+                    else float(round(Fraction(cell.s_pct) / 100, 6))},
                 "recorded": percent(r["framework_successes"], r["episodes"], 0),
                 "framework": percent(r["framework_semantics_successes"], r["recheckable"], 0),
                 "exact": percent(r["exact_successes"], r["recheckable"], 0),
@@ -438,6 +475,7 @@ def run_context(run: SiteRun, paper: PaperTables, sections: Sequence[SuiteSectio
                           "s": fixed(score * 100, 1) if score is not None else "-",
                           "interval": interval_text(ivl), "method": ivl.method if ivl else "",
                           "approximate": bool(ivl and ivl.approximate),
+                          **_spl_cells(run, suite),
                           "problems": len(run.rates.get(suite, {})), "episodes": s.get("n") or 0,
                           "errors": s.get("errors") or 0, "pooled": percent(
                               s.get("successes") or 0, s.get("n") or 0)})
@@ -469,6 +507,13 @@ def run_context(run: SiteRun, paper: PaperTables, sections: Sequence[SuiteSectio
         } if run.recording else None,
         "transcribed": _transcribed_context(run),
     }
+
+
+def _spl_cells(run: SiteRun, suite: str) -> dict[str, Any]:
+    spl, ivl = run.suite_spl(suite), run.suite_spl_interval(suite)
+    return {"spl": fixed(spl * 100, 1) if spl is not None else "-",
+            "spl_interval": interval_text(ivl), "spl_method": ivl.method if ivl else "",
+            "spl_approximate": bool(ivl and ivl.approximate)}
 
 
 def _transcribed_context(run: SiteRun) -> dict[str, Any] | None:

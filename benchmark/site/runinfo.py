@@ -136,6 +136,24 @@ class SiteRun:
                                         inference.seed_from(self.content_hash, suite))
 
     @cached_property
+    def spl(self) -> dict[str, dict[str, Fraction] | None]:
+        """suite -> problem -> mean SPL over its non-error trials (None: SPL unknown)."""
+        return inference.problem_spl(self.episodes)
+
+    def suite_spl(self, suite: str) -> Fraction | None:
+        """The suite's SPL: the mean over its problems, as S% is (None when unknown)."""
+        values = self.spl.get(suite)
+        return inference.score({suite: values}) if values else None
+
+    def suite_spl_interval(self, suite: str) -> inference.Interval | None:
+        """SPL's interval by S%'s bootstrap, with S%'s seed: the same resampled problems."""
+        values = self.spl.get(suite)
+        if not values:
+            return None
+        return inference.score_interval({suite: values},
+                                        inference.seed_from(self.content_hash, suite))
+
+    @cached_property
     def overall_score(self) -> Fraction | None:
         """The equal-weight mean of the suites' S%."""
         return inference.score(self.rates)

@@ -6,8 +6,9 @@ the protocol, the answer format (and structured-output dialect), the temperature
 and `benchmark_version`. The seed and the engine are not track keys (the engines give identical
 verdicts; a seed changes no setting). The hint preset and the model are what a track compares.
 
-The **standard track** of a suite is the paper's settings: handcrafted 10 trials x 20 feedback
-rounds, the random suites 1 x 5, workspace checked, 3 free-space slices, the paper protocol,
+The **standard track** of a suite is hintbench's defaults: the paper's suites, trials and caps
+(handcrafted 10 trials x 20 feedback rounds, the random suites 1 x 5), plus what hintbench adds
+(the workspace checked, 3 free-space slices), the paper protocol,
 text answers, temperature and max tokens left to the provider (unset), and this
 `benchmark_version`. Every other combination is a "custom settings" track, labelled with what
 differs from the standard one.
@@ -96,7 +97,7 @@ def shipped_problems_key(suite: str) -> str | None:
 
 
 def standard_track(suite: str, problems: str | None = None) -> Track:
-    """The paper's settings for `suite` (see the module docstring), on the whole shipped suite
+    """hintbench's defaults for `suite` (see the module docstring), on the whole shipped suite
     (or, for a suite hintbench does not ship, on the problems given)."""
     trials, cap = SUITE_DEFAULTS.get(suite, (1, 5))
     values = {"problems": shipped_problems_key(suite) or problems, "trials": trials,

@@ -16,8 +16,9 @@
   }
 
   // The first click sorts a column in its natural direction: descending for most numbers
-  // (S%: higher is better), ascending for text and for columns marked data-sort-first="asc"
-  // (N, PL, rank: lower is better); the next click reverses it.
+  // (S%, SPL: higher is better), ascending for text and for columns marked
+  // data-sort-first="asc" (rank); the next click reverses it. N and PL are means over the
+  // successes only, so their columns carry no data-type and are never sorted on.
   function firstDirection(header, type) {
     var declared = header.getAttribute("data-sort-first");
     if (declared) { return declared; }
