@@ -195,6 +195,24 @@ def test_a_resume_with_another_temperature_names_the_setting(tmp_path, capsys, m
     assert err.count("\n") == 1
 
 
+def _as_from_a_terminal() -> None:
+    """In the child before exec: SIGINT handled by default and not blocked, as a shell starts a
+    command. A child inherits an ignored or blocked SIGINT across exec, and the test process
+    (a pytest-xdist worker that has run other tests) is not a shell: once, under xdist, the
+    recorder ran to its end through the Ctrl-C."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _signal_state(pid: int) -> str:
+    """The child's blocked, ignored and caught signal masks (for a failure's message)."""
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError:
+        return "(no /proc)"
+    return " ".join(ln for ln in lines if ln.startswith(("SigBlk", "SigIgn", "SigCgt")))
+
+
 def test_ctrl_c_prints_the_command_that_continues_and_that_command_finishes(tmp_path):
     def slow(reply: ModelReply, ctx) -> ModelReply:  # type: ignore[no-untyped-def]
         time.sleep(0.2)
@@ -205,7 +223,8 @@ def test_ctrl_c_prints_the_command_that_continues_and_that_command_finishes(tmp_
         args = ["hintbench", "record", "--model", "openai:baseline-greedy", "--base-url", url,
                 "--suite", "random", "--max-feedback", "1", "--run-id", "int"]
         proc = subprocess.Popen(args, cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, start_new_session=True)
+                                stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                preexec_fn=_as_from_a_terminal)
         run_json = tmp_path / "cassettes" / "int" / "run.json"
         while proc.poll() is None:  # bounded by progress: until an episode is recorded
             try:
@@ -215,9 +234,10 @@ def test_ctrl_c_prints_the_command_that_continues_and_that_command_finishes(tmp_
                 pass
             time.sleep(0.05)
         assert proc.poll() is None, proc.communicate()[1]
+        signals = _signal_state(proc.pid)
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
         _, err = proc.communicate()
-        assert proc.returncode == 130, err
+        assert proc.returncode == 130, f"{signals}\n{err[-2000:]}"
         assert "interrupted: " in err and " episodes recorded in cassettes/int (kept)" in err
         line = next(ln.strip() for ln in err.splitlines() if ln.strip().startswith("hintbench "))
         assert line == " ".join([*args, "--resume"])
