@@ -27,12 +27,20 @@ if [ "$status" -ne 0 ]; then
     "fresh copy with no virtual environment active; its last lines are above" >&2
   exit 1
 fi
+# It ends by printing the built site's path and then, since this copy had no .venv/ of its
+# own, how to call hintbench from a shell (README: "Two commands on a fresh machine").
+if ! tail -n 6 "$tmp/main-job.log" | grep -qx '_site/index.html'; then
+  tail -n 20 "$tmp/main-job.log"
+  echo "error: the main command exited 0 but did not print the built site's path" \
+    "(_site/index.html) among its last lines" >&2
+  exit 1
+fi
 last=$(tail -n 1 "$tmp/main-job.log")
 case "$last" in
-  _site/index.html) ;;
+  *'.venv/bin/hintbench'*) ;;
   *) tail -n 20 "$tmp/main-job.log"
-     echo "error: the main command exited 0 but did not end by printing the built site's path" \
-       "(_site/index.html); its last line was: $last" >&2
+     echo "error: the main command made .venv/ but did not end by saying how to call hintbench" \
+       "(activate .venv, or .venv/bin/hintbench); its last line was: $last" >&2
      exit 1 ;;
 esac
 [ -s "$tmp/_site/index.html" ] || { echo "error: the main command built no _site/index.html" >&2; exit 1; }
