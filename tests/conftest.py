@@ -91,18 +91,6 @@ def built_site(site_sources, tmp_path_factory):  # type: ignore[no-untyped-def]
     return out
 
 
-# Under pytest-xdist (tools/test.sh runs `-n auto --dist loadgroup`) every test that uses the
-# shared site runs goes to one worker, so the runs are recorded and verified once, not once per
-# worker. Without xdist the mark does nothing.
-_SHARED_SITE_FIXTURES = {"site_runs", "site_sources", "built_site"}
-
-
-def pytest_collection_modifyitems(config, items):  # type: ignore[no-untyped-def]
-    for item in items:
-        if _SHARED_SITE_FIXTURES & set(getattr(item, "fixturenames", ())):
-            item.add_marker(pytest.mark.xdist_group("site-runs"))
-
-
 @pytest.fixture(autouse=True)
 def _cold_caches_under_mutation():  # type: ignore[no-untyped-def]
     """Under mutation testing every test starts with the checker's and hints' caches empty.

@@ -306,7 +306,7 @@ def test_leaderboard_csv_holds_the_reported_rows_with_their_intervals(site):
     board = json.loads((site / "leaderboard.json").read_text())
     for r in board["reported"]:
         assert 0 <= r["interval"]["lo"] < r["success_rate"] < r["interval"]["hi"] <= 1
-        assert r["interval"]["method"] == "wilson, pooled episodes"
+        assert r["interval"]["method"] == "bootstrap"  # over problems (issue 30 item 1)
         [c] = [x for x in reported if x["id"] == r["id"]]
         assert float(c["interval_lo"]) == r["interval"]["lo"]
         assert c["status"] == "reported" and c["page"].startswith("paper.html#table-")
@@ -315,18 +315,28 @@ def test_leaderboard_csv_holds_the_reported_rows_with_their_intervals(site):
 def test_leaderboard_csv_holds_the_transcribed_rows():
     run = _run("paper-gemini", "transcribed:gemini", "text", {"p00"})
     info = {"label": "Gemini (transcribed)", "compared_with": {"table": "I", "column": "gemini",
-                                                               "label": "Table I, Gemini"},
-            "per_obstacle": [{"n_obstacles": 1, "episodes": 20, "recheckable": 18,
-                              "framework_successes": 12, "framework_semantics_successes": 11,
-                              "exact_successes": 10}]}
+                                                               "label": "Table I, Gemini"}}
+    # 20 episodes of 1 obstacle: 18 re-checkable (11 successes under the framework's semantics,
+    # 10 exact), 2 not (one a recorded success); 12 recorded successes in all.
+    episodes = [{**_episode(f"p{i:02d}", "success" if i < 10 else "failure",
+                            suite="paper-random"),
+                 "recheckable": True, "framework": {"success": i < 11},
+                 "framework_semantics": {"outcome": "success" if i < 11 else "failure"}}
+                for i in range(18)]
+    episodes += [{**_episode(f"p{18 + i:02d}", "failure", suite="paper-random"),
+                  "outcome": "error", "recheckable": False, "framework": {"success": i == 0}}
+                 for i in range(2)]
     doc = {**run.source.doc, "transcribed": info}
+    run.episodes = episodes
     run.source = RunSource("transcribed", Path("paper-gemini"), doc, "transcribed", None)
     _json, text = site_build._leaderboard([run], load_tables(), build_board([]))
     rows = list(csv.DictReader(text.splitlines()))
     [row] = [r for r in rows if r["kind"] == "transcribed"]
     assert (row["id"], row["group"], row["status"]) == ("paper-gemini", "1 Obs", "transcribed")
-    assert (row["episodes"], row["recheckable"]) == ("20", "18")
-    assert float(row["score"]) == pytest.approx(10 / 18)
+    assert (row["episodes"], row["recheckable"], row["unchecked_successes"]) == ("20", "18", "1")
+    # One denominator (issue 30 item 4): every score over the 20 episodes.
+    assert float(row["score"]) == pytest.approx(10 / 20)
+    assert float(row["score_framework_semantics"]) == pytest.approx(11 / 20)
     assert float(row["score_recorded"]) == pytest.approx(12 / 20)
     assert row["page"] == "runs/paper-gemini/index.html"
     assert json.loads(_json)["transcribed"][0]["rows"][0]["label"] == "1 Obs"

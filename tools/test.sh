@@ -20,11 +20,12 @@ fi
 export HYPOTHESIS_PROFILE="${HYPOTHESIS_PROFILE:-ci}"
 # No network but loopback; Unix-domain sockets are local IPC (a replay pool's fork server
 # hands out its workers over one), never the network.
-# One pytest worker per core (pytest-xdist); the tests that share the session's site runs stay
-# on one worker (tests/conftest.py), so those runs are built once. HINTBENCH_TEST_WORKERS=0 runs
-# everything in this process (for a debugger or -x); a later -n in "$@" overrides it too.
+# One pytest worker per core (pytest-xdist, its default `load` distribution: measured faster
+# here than `loadfile`, which kept the site test files' heavy set-ups on one worker).
+# HINTBENCH_TEST_WORKERS=0 runs everything in this process (for a debugger or -x); a later -n in
+# "$@" overrides it too.
 python -m pytest --disable-socket --allow-hosts=127.0.0.1 --allow-unix-socket -q \
-  -n "${HINTBENCH_TEST_WORKERS:-auto}" --dist loadgroup "$@"
+  -n "${HINTBENCH_TEST_WORKERS:-auto}" "$@"
 # With no arguments (as .ci/run calls it), also run the README's main command as a new user
 # would: a fresh copy of the tree, no virtual environment, a clean PATH. It installs the base
 # package only, verifies and replays every published run offline and builds the site, so a

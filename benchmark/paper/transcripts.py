@@ -235,6 +235,43 @@ def per_obstacle(summaries: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]
     return rows
 
 
+def _field(summary: Mapping[str, Any], name: str, key: str) -> Any:
+    """summary[name][key], or None where the summary lacks it (a damaged run.json)."""
+    value = summary.get(name)
+    return value.get(key) if isinstance(value, Mapping) else None
+
+
+def one_denominator(summaries: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per obstacle count, every column over the same episodes: all of that count's episodes.
+
+    An episode without a re-checkable path counts as its recorded outcome where that is a
+    failure: in the 803 re-checked proposals the framework never rejected a path that exact
+    arithmetic accepts, so a recorded failure is an exact failure. A recorded success that
+    cannot be re-checked is not a proven success: the re-checked columns count it as a
+    failure (they are lower bounds already, since a transcript stops at the framework's first
+    "success"), and `unchecked_successes` says how many such episodes a row holds. So a
+    re-checked rate can never exceed the recorded one: the exact check cannot raise a score."""
+    rows: dict[int, dict[str, Any]] = {}
+    for s in summaries:
+        k = s.get("n_obstacles")
+        if not isinstance(k, int) or isinstance(k, bool):
+            continue
+        row = rows.setdefault(k, {"n_obstacles": k, "episodes": 0, "recorded_successes": 0,
+                                  "not_recheckable": 0, "unchecked_successes": 0,
+                                  "framework_semantics_successes": 0, "exact_successes": 0})
+        recorded = _field(s, "framework", "success") is True
+        row["episodes"] += 1
+        row["recorded_successes"] += recorded
+        if not s.get("recheckable"):
+            row["not_recheckable"] += 1
+            row["unchecked_successes"] += recorded
+            continue
+        row["framework_semantics_successes"] += \
+            _field(s, "framework_semantics", "outcome") == "success"
+        row["exact_successes"] += s.get("outcome") == "success"
+    return [rows[k] for k in sorted(rows)]
+
+
 def import_run(name: str, lines: Sequence[Mapping[str, Any]], problems: Mapping[str, Problem],
                problems_hash: str, suite_hash: str, source: str) -> tuple[dict[str, Any],
                                                                         list[dict[str, Any]]]:
@@ -330,4 +367,4 @@ def recheck(doc: Mapping[str, Any], transcripts: Mapping[tuple[str, int], Mappin
 
 
 __all__ = ["CAP", "KIND", "NOT", "RUNS", "TranscriptError", "framework_outcome", "import_run",
-           "load_jsonl", "per_obstacle", "recheck", "recheck_episode"]
+           "load_jsonl", "one_denominator", "per_obstacle", "recheck", "recheck_episode"]

@@ -12,8 +12,12 @@ trials. So every interval and test here treats the problem as the unit of sampli
   stratified bootstrap), B = 10,000, seeded from the run's content hash, so a build is
   byte-identical and adding a run moves no other run's interval. The 95% interval is the 250th
   and 9,751st of the 10,000 sorted resampled scores. Where the bootstrap cannot vary (every
-  problem's rate equal, e.g. 0% or 100%), an exact (Clopper-Pearson) binomial interval with
-  the problems as units is used instead, so no interval has zero width.
+  problem's rate equal within each suite, e.g. 0% or 100%), an exact (Clopper-Pearson)
+  binomial interval with the problems as units is used instead, so no interval has zero
+  width. With several suites it respects the strata: each suite's exact interval at level
+  1 - alpha/S (Bonferroni over the S suites), weighted as the score weighs them, so a
+  10-problem suite that carries half the score cannot borrow the precision of a 100-problem
+  one. An interval with a suite of 10 problems or fewer is marked approximate.
 * **Pairwise tests**: a paired sign-flip permutation test of the difference in per-problem
   success rates, stratified by suite (the statistic weighs suites equally, as the score does):
   exact enumeration of all sign patterns of the non-zero differences up to 2^16 of them,
@@ -51,6 +55,7 @@ __all__ = [
     "seed_from",
     "sign_flip_test",
     "smallest_p",
+    "stratified_exact_interval",
 ]
 
 B_RESAMPLES = 10_000
@@ -124,12 +129,15 @@ def seed_from(*parts: str) -> int:
 class Interval:
     lo: Fraction | float
     hi: Fraction | float
-    method: str  # "bootstrap" or "exact binomial"
+    method: str  # "bootstrap", "exact binomial" or "exact binomial, per suite (Bonferroni)"
     problems: int
+    smallest_stratum: int = 0  # problems in its smallest suite; 0: one stratum of `problems`
 
     @property
     def approximate(self) -> bool:
-        return self.problems < APPROXIMATE_BELOW
+        """From 10 problems or fewer, or with a suite that small: a suite's problems carry
+        its whole weight, however many the other suites have."""
+        return min(self.problems, self.smallest_stratum or self.problems) < APPROXIMATE_BELOW
 
     def to_json(self) -> dict[str, Any]:
         return {"lo": round(float(self.lo), 6), "hi": round(float(self.hi), 6),
@@ -192,13 +200,32 @@ def score_interval(rates: SuiteRates, seed: int, b: int = B_RESAMPLES) -> Interv
     n_problems = sum(len(r) for r in suites.values())
     if not n_problems:
         return None
+    smallest = min(len(r) for r in suites.values())
     draws, big = _bootstrap(suites, seed, b)
     lo, hi = _percentiles(draws)
     if lo != hi:
-        return Interval(Fraction(lo, big), Fraction(hi, big), "bootstrap", n_problems)
-    k = sum((sum(r, Fraction(0)) for r in suites.values()), Fraction(0))
-    clo, chi = clopper_pearson(k, n_problems)
-    return Interval(clo, chi, "exact binomial", n_problems)
+        return Interval(Fraction(lo, big), Fraction(hi, big), "bootstrap", n_problems, smallest)
+    return stratified_exact_interval(suites)
+
+
+def stratified_exact_interval(suites: Rates, alpha: float = ALPHA) -> Interval:
+    """The exact interval of the equal-weight mean over suites where the bootstrap cannot vary.
+
+    One suite: Clopper-Pearson with its problems as the units (k = the sum of their rates).
+    Several: each suite's Clopper-Pearson interval at level 1 - alpha/S, averaged with the
+    score's equal weights. By Bonferroni all S cover at once with probability >= 1 - alpha,
+    and then so does their mean; pooling the suites' problems instead would let a 10-problem
+    suite with half the weight borrow the precision of a 100-problem one."""
+    strata = [list(v) for v in suites.values() if v]
+    n_problems = sum(len(v) for v in strata)
+    if len(strata) == 1:
+        clo, chi = clopper_pearson(sum(strata[0], Fraction(0)), n_problems, alpha)
+        return Interval(clo, chi, "exact binomial", n_problems, n_problems)
+    bounds = [clopper_pearson(sum(v, Fraction(0)), len(v), alpha / len(strata)) for v in strata]
+    lo = math.fsum(b[0] for b in bounds) / len(strata)
+    hi = math.fsum(b[1] for b in bounds) / len(strata)
+    return Interval(lo, hi, "exact binomial, per suite (Bonferroni)", n_problems,
+                    min(len(v) for v in strata))
 
 
 def _differences(a: SuiteRates, b: SuiteRates) -> dict[str, list[Fraction]]:
@@ -229,7 +256,8 @@ def paired_difference_interval(a: SuiteRates, b: SuiteRates, seed: int,
         return None
     draws, big = _bootstrap(diffs, seed, b_resamples)
     lo, hi = _percentiles(draws)
-    return Interval(Fraction(lo, big), Fraction(hi, big), "bootstrap", n_problems)
+    return Interval(Fraction(lo, big), Fraction(hi, big), "bootstrap", n_problems,
+                    min(len(d) for d in diffs.values()))
 
 
 def sign_flip_test(a: SuiteRates, b: SuiteRates, seed: int,

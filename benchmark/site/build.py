@@ -38,11 +38,12 @@ from benchmark.paper.tables import PaperTables, load_tables
 from benchmark.problems.model import Problem
 from benchmark.problems.suites import get_problem
 from benchmark.runs import inference
-from benchmark.runs.metrics import stats
 from benchmark.site import comparisons, pages, svg
 from benchmark.site.board import SuiteSection, build_board
 from benchmark.site.collect import RunSource
+from benchmark.site.difficulty import mean_rate_over_runs
 from benchmark.site.episode_pages import EpisodePages, Images
+from benchmark.site.formatting import fixed
 from benchmark.site.rendering import Renderer, make_environment
 from benchmark.site.runinfo import SiteRun, load_problem_for, site_runs
 from benchmark.site.svg import base_defs
@@ -200,7 +201,7 @@ def _prepare(out: Path) -> None:
 CSV_COLUMNS = ("suite", "track", "standard_track", "kind", "rank", "tie_group", "id", "status",
                "model", "preset", "served_by", "sdk", "group", "score", "interval_lo",
                "interval_hi", "interval_method", "spl", "spl_lo", "spl_hi", "problems",
-               "episodes", "recheckable", "errors", "mean_N_over_successes",
+               "episodes", "recheckable", "unchecked_successes", "errors", "mean_N_over_successes",
                "mean_PL_over_successes", "mean_waypoints_over_successes", "score_recorded",
                "score_framework_semantics", "score_printed", "benchmark_version", "date",
                "not_ranked", "page")
@@ -220,7 +221,6 @@ FORMAT_EFFECT_KEYS = ("model", "preset", "dialect", "json", "text", "json_s", "t
                       "json_format_rate", "text_format_rate", "json_last_failures",
                       "text_last_failures", "difference", "interval", "p", "q", "differing",
                       "verdict", "problems")
-REPORTED_METHOD = "wilson, pooled episodes"  # what the index shows for a reported row
 
 
 def _run_record(run: SiteRun) -> dict[str, Any]:
@@ -261,11 +261,11 @@ def _reported_records(paper: PaperTables) -> list[dict[str, Any]]:
             "id": f"paper-table-{row['table'].lower()}-{row['model']}", "status": "reported",
             "model": row["model"], "model_as_printed": row["model_as_printed"],
             "provider": row["provider"], "preset": row["preset"], "suites": row["suites"],
-            "benchmark_version": "paper", "n": row["n"], "successes": row["successes"],
+            "benchmark_version": "paper", "problems": row["problems"],
+            "episodes": row["episodes"], "successes": row["successes"],
             "success_rate": row["s_sort"], "mean_N": row["mean_N"],
             "mean_waypoints": row["mean_waypoints"],
-            "interval": {"lo": row["wilson_bounds"][0], "hi": row["wilson_bounds"][1],
-                         "method": REPORTED_METHOD},
+            "interval": row["interval_bounds"].to_json() if row["interval_bounds"] else None,
             "table": row["table"], "page": row["href"], "derived": True,
         })
     return out
@@ -349,6 +349,7 @@ def _transcribed_lines(transcribed: Sequence[dict[str, Any]], runs_by_id: dict[s
                         "status": t["status"], "model": run.model, "preset": t["preset"],
                         "served_by": run.served_by, "sdk": run.provider, "group": r["label"],
                         "episodes": r["episodes"], "recheckable": r["recheckable"],
+                        "unchecked_successes": r["unchecked_successes"],
                         **r["values"], "benchmark_version": run.benchmark_version,
                         "date": run.date, "not_ranked": run.not_ranked_because,
                         "page": t["href"]})
@@ -359,9 +360,11 @@ def _reported_lines(reported: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return [{"suite": " + ".join(r["suites"]), "kind": "reported", "id": r["id"],
              "status": "reported", "model": r["model"], "preset": r["preset"],
              "served_by": r["provider"], "group": f"Table {r['table']}",
-             "score": r["success_rate"], "interval_lo": r["interval"]["lo"],
-             "interval_hi": r["interval"]["hi"], "interval_method": r["interval"]["method"],
-             "episodes": r["n"], "mean_N_over_successes": r["mean_N"],
+             "score": r["success_rate"],
+             **({"interval_lo": r["interval"]["lo"], "interval_hi": r["interval"]["hi"],
+                 "interval_method": r["interval"]["method"]} if r["interval"] else {}),
+             "problems": r["problems"], "episodes": r["episodes"],
+             "mean_N_over_successes": r["mean_N"],
              "mean_waypoints_over_successes": r["mean_waypoints"],
              "benchmark_version": "paper", "not_ranked": "reported in the paper",
              "page": r["page"]} for r in reported]
@@ -468,8 +471,7 @@ def _other_pages(w: _Writer, runs: Sequence[SiteRun], sections: Sequence[SuiteSe
                         "obstacles": problem.n_obstacles,
                         "oracle_segments": (problem.difficulty or {}).get("oracle_segments"),
                         "oracle_length": (problem.difficulty or {}).get("oracle_length"),
-                        "runs": len(context["outcomes"]),
-                        "s": pages.stat_cells(_pooled(runs, pid))["s"]})
+                        "runs": len(context["outcomes"]), **_difficulty(runs, pid)})
     order = {pid: i for i, pid in enumerate(pages.PAPER_ROWS)}
     listing.sort(key=lambda p: (order.get(p["id"], len(order)), p["suite"], p["id"]))
     w.page("problems/index.html", "problems.html.j2", problems=listing)
@@ -484,5 +486,8 @@ def _other_pages(w: _Writer, runs: Sequence[SiteRun], sections: Sequence[SuiteSe
            **comparisons.compare_index_context(sections))
 
 
-def _pooled(runs: Sequence[SiteRun], problem_id: str) -> dict[str, Any]:
-    return stats([e for r in runs for e in r.episodes_of(problem_id)])
+def _difficulty(runs: Sequence[SiteRun], problem_id: str) -> dict[str, Any]:
+    """The problems index's S%: one value per run, averaged (`difficulty`), never pooled."""
+    rate, measured = mean_rate_over_runs(runs, problem_id)
+    return {"s": fixed(rate * 100, 1) if rate is not None else "-",
+            "s_sort": float(rate) if rate is not None else -1.0, "measured_runs": measured}

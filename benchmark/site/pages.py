@@ -10,7 +10,9 @@ from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
+from benchmark.paper.reported import reported_interval, reported_rates
 from benchmark.paper.tables import PaperTable, PaperTables, implausible_means, pooled
+from benchmark.paper.transcripts import one_denominator
 from benchmark.problems.model import ID_PATTERN, Problem
 from benchmark.runs import inference
 from benchmark.runs.metrics import (
@@ -18,7 +20,6 @@ from benchmark.runs.metrics import (
     group_key,
     group_order,
     stats,
-    wilson_interval,
 )
 from benchmark.runs.table import display_name
 from benchmark.site.charts import failure_chart, obstacle_chart, success_at_k_chart
@@ -214,18 +215,24 @@ def _format_rate(run: SiteRun, suite: str) -> str:
 
 
 def reported_rows(paper: PaperTables) -> list[dict[str, Any]]:
-    """One row per (paper table, model column), pooled as hintbench pools a run."""
+    """One row per (paper table, model column): S% as hintbench scores a run (the equal-weight
+    mean of the suites' problem means, which for 10 x 10 + 100 x 1 episodes is the pooled
+    rate), its interval over problems (`benchmark.paper.reported`), and n = problems."""
     rows = []
     for table in paper.tables:
         for i, column in enumerate(table.columns):
             p = pooled(table, i)
-            wilson = wilson_interval(p["successes"], p["n"])
+            rates = reported_rates(table, i)
+            ivl = reported_interval(table, i)
             rows.append({
                 "table": table.number, "table_id": table.id, "model": column.model,
                 "model_as_printed": column.model_as_printed, "provider": column.provider,
                 "preset": table.preset, "fine_tuned": column.fine_tuned,
                 "s": percent(p["successes"], p["n"]), "s_sort": p["success_rate"] or 0.0,
-                "wilson": interval(wilson), "wilson_bounds": wilson, "n": p["n"],
+                "interval": interval_text(ivl), "interval_bounds": ivl,
+                "method": ivl.method if ivl else "",
+                "approximate": bool(ivl and ivl.approximate),
+                "problems": sum(len(r) for r in rates.values()), "episodes": p["n"],
                 "successes": p["successes"],
                 "N": fixed(p["mean_N"]), "wp": fixed(p["mean_waypoints"]),
                 "mean_N": p["mean_N"], "mean_waypoints": p["mean_waypoints"],
@@ -244,9 +251,10 @@ def _rate(k: int, n: int) -> float | None:
 
 
 def transcribed_rows(runs: Sequence[SiteRun], paper: PaperTables) -> list[dict[str, Any]]:
-    """The paper's own stored runs: per obstacle count, S% as the framework recorded it, S%
-    re-checked exactly under its semantics and with the workspace checked, and the printed S%
-    of the table column the run is compared with."""
+    """The paper's own stored runs: per obstacle count, over all of its episodes (one
+    denominator, `transcripts.one_denominator`), S% as the framework recorded it, S%
+    re-checked exactly under its semantics and with the workspace checked, how many episodes
+    could not be re-checked, and the printed S% of the table column the run is compared with."""
     out = []
     for run in runs:
         info = run.source.doc.get("transcribed") if run.source.kind == "transcribed" else None
@@ -255,24 +263,25 @@ def transcribed_rows(runs: Sequence[SiteRun], paper: PaperTables) -> list[dict[s
         compared = info.get("compared_with") or {}
         table = next((t for t in paper.tables if t.number == compared.get("table")), None)
         rows = []
-        for r in info.get("per_obstacle") or []:
-            key = f"{r['n_obstacles']} Obs"
+        for r in one_denominator(run.episodes):
+            key, n = f"{r['n_obstacles']} Obs", r["episodes"]
             cell = table.cell(key, compared.get("column", "")) if table else None
             rows.append({
-                "label": key, "episodes": r["episodes"], "recheckable": r["recheckable"],
+                "label": key, "episodes": n, "recheckable": n - r["not_recheckable"],
+                "not_recheckable": r["not_recheckable"],
+                "unchecked_successes": r["unchecked_successes"],
                 "values": {  # the exact rates, for leaderboard.csv / .json
-                    "score": _rate(r["exact_successes"], r["recheckable"]),
-                    "score_recorded": _rate(r["framework_successes"], r["episodes"]),
-                    "score_framework_semantics": _rate(r["framework_semantics_successes"],
-                                                       r["recheckable"]),
+                    "score": _rate(r["exact_successes"], n),
+                    "score_recorded": _rate(r["recorded_successes"], n),
+                    "score_framework_semantics": _rate(r["framework_semantics_successes"], n),
                     "score_printed": None if cell is None or cell.s_pct is None
                     else float(round(Fraction(cell.s_pct) / 100, 6))},
-                "recorded": percent(r["framework_successes"], r["episodes"], 0),
-                "framework": percent(r["framework_semantics_successes"], r["recheckable"], 0),
-                "exact": percent(r["exact_successes"], r["recheckable"], 0),
+                "recorded": percent(r["recorded_successes"], n, 0),
+                "framework": percent(r["framework_semantics_successes"], n, 0),
+                "exact": percent(r["exact_successes"], n, 0),
                 "printed": "-" if cell is None or cell.s_pct is None else str(cell.s_pct),
-                "matches": cell is not None and cell.s_pct is not None and r["episodes"] > 0
-                and Fraction(100 * r["framework_successes"], r["episodes"]) == cell.s_pct,
+                "matches": cell is not None and cell.s_pct is not None and n > 0
+                and Fraction(100 * r["recorded_successes"], n) == cell.s_pct,
             })
         out.append({"id": run.id, "href": f"runs/{run.id}/index.html", "label": info["label"],
                     "preset": run.preset, "status": run.status,
