@@ -25,6 +25,16 @@ from benchmark.runs.config import PRESETS, RunConfig
 from benchmark.runs.rundir import execute_run
 from benchmark.sealing import run_hash, seal_run
 
+
+def unverified_copy(recorded: Path, into: Path) -> Path:
+    """A copy of a recorded run under `into`/good with no verification.json, for a test to
+    tamper with (the module's recording stays intact)."""
+    copy = into / "good"
+    shutil.copytree(recorded, copy)
+    (copy / "verification.json").unlink(missing_ok=True)
+    return copy
+
+
 PROBLEMS = ("easy", "maze", "rand-k1-00", "rand-k3-07")
 FAST = RetryPolicy(backoff_base_s=0.01, backoff_max_s=0.02, retry_after_cap_s=0.02, timeout_s=2)
 EVIL = "<script>alert(1)</script> and <img src=x onerror=alert(2)>"

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from site_runs import unverified_copy
 
 from benchmark.cassettes import canonical_json, cassette_interactions
 from benchmark.cli import main
@@ -223,12 +224,7 @@ def recorded(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def run(recorded, tmp_path) -> Path:
-    import shutil
-
-    copy = tmp_path / "good"
-    shutil.copytree(recorded, copy)
-    (copy / "verification.json").unlink(missing_ok=True)
-    return copy
+    return unverified_copy(recorded, tmp_path)
 
 
 @pytest.mark.parametrize(("secret", "label"), PLANTED, ids=[f"s{i}" for i in range(len(PLANTED))])
@@ -778,12 +774,7 @@ def recorded_text(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def text_run(recorded_text, tmp_path) -> Path:
-    import shutil
-
-    copy = tmp_path / "good"
-    shutil.copytree(recorded_text, copy)
-    (copy / "verification.json").unlink(missing_ok=True)
-    return copy
+    return unverified_copy(recorded_text, tmp_path)
 
 
 @pytest.mark.parametrize("where", ["run.json", "trial", "interaction"])

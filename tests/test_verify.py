@@ -5,12 +5,12 @@ from __future__ import annotations
 import gzip
 import hashlib
 import json
-import shutil
 from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from site_runs import unverified_copy
 
 from benchmark.cassettes import canonical_json
 from benchmark.providers.baseline_server import BaselineServer
@@ -36,10 +36,7 @@ def recorded(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def run(recorded, tmp_path) -> Path:
-    copy = tmp_path / "good"
-    shutil.copytree(recorded, copy)
-    (copy / "verification.json").unlink(missing_ok=True)
-    return copy
+    return unverified_copy(recorded, tmp_path)
 
 
 def blobs(run: Path, problem: str = "easy") -> tuple[Path, list[str], list[dict]]:
