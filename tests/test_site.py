@@ -285,7 +285,8 @@ def test_run_problem_and_paper_pages(site):
     run = page(site / "runs" / "rec" / "index.html")
     assert "hintbench replay" in run.text and "Model id sent" in run.text
     assert "baseline-greedy" in run.text
-    assert len(run.find("svg", "chart")) == 3
+    # success@k once per suite (issue 30 item 11; "rec" ran two), obstacles, failures
+    assert len(run.find("svg", "chart")) == 2 + 2
     links = [a["attrs"]["href"] for a in run.find("a") if "trial-" in a["attrs"].get("href", "")]
     assert len(links) == 4
     problem = page(site / "problems" / "maze.html")

@@ -47,6 +47,7 @@ from benchmark.site.formatting import fixed
 from benchmark.site.rendering import Renderer, make_environment
 from benchmark.site.runinfo import SiteRun, load_problem_for, site_runs
 from benchmark.site.svg import base_defs
+from benchmark.site.usage import tokens_are_synthetic, tokens_note
 
 __all__ = ["BuildReport", "build_site", "clear_caches", "make_environment", "LEADERBOARD_KIND"]
 
@@ -202,7 +203,8 @@ CSV_COLUMNS = ("suite", "track", "standard_track", "kind", "rank", "tie_group", 
                "model", "preset", "served_by", "sdk", "group", "score", "interval_lo",
                "interval_hi", "interval_method", "spl", "spl_lo", "spl_hi", "problems",
                "episodes", "recheckable", "unchecked_successes", "errors", "mean_N_over_successes",
-               "mean_PL_over_successes", "mean_waypoints_over_successes", "score_recorded",
+               "mean_PL_over_successes", "mean_waypoints_over_successes", "prompt_tokens",
+               "completion_tokens", "tokens_synthetic", "score_recorded",
                "score_framework_semantics", "score_printed", "benchmark_version", "date",
                "not_ranked", "page")
 # What a reader of leaderboard.json needs to know about some of its fields.
@@ -215,6 +217,8 @@ FIELD_NOTES = {
     "spl": "success weighted by path length: mean over problems of the mean over their "
            "episodes of S * l*/max(l, l*), l* the oracle's length; 0 for a failure",
     "spl_interval": "the same problem-level bootstrap as the score's, with the same seed",
+    "tokens_synthetic": "true when prompt_tokens and completion_tokens are ceil(characters / "
+                        "4) made up by serve-baseline (every baseline), not a tokenizer's count",
 }
 _CSV_FORMULA = ("=", "+", "-", "@", "\t", "\r")
 FORMAT_EFFECT_KEYS = ("model", "preset", "dialect", "json", "text", "json_s", "text_s",
@@ -248,6 +252,7 @@ def _run_record(run: SiteRun) -> dict[str, Any]:
         "mean_waypoints": o.get("mean_waypoints"),
         "format_error_rate": o.get("format_error_rate"),
         "prompt_tokens": tokens.get("prompt"), "completion_tokens": tokens.get("completion"),
+        "tokens_synthetic": tokens_are_synthetic(run),
         "date": run.date, "fine_tuned_on": run.fine_tuned_on,
         "page": f"runs/{run.id}/index.html", "source": run.source.shown_path,
         "run_hash": run.source.run_hash,
@@ -334,9 +339,16 @@ def _track_lines(sections: Sequence[SuiteSection], runs_by_id: dict[str, SiteRun
                     "spl_hi": _round(row.spl_interval.hi) if row.spl_interval else None,
                     "problems": r["problems"], "episodes": r["episodes"], "errors": r["errors"],
                     "mean_N_over_successes": r["N"], "mean_PL_over_successes": r["PL"],
+                    **_token_cells(run),
                     "benchmark_version": run.benchmark_version, "date": run.date,
                     "not_ranked": r["note"], "page": r["href"]})
     return out
+
+
+def _token_cells(run: SiteRun) -> dict[str, Any]:
+    tokens = (run.results.get("overall") or {}).get("tokens") or {}
+    return {"prompt_tokens": tokens.get("prompt"), "completion_tokens": tokens.get("completion"),
+            "tokens_synthetic": tokens_are_synthetic(run)}
 
 
 def _transcribed_lines(transcribed: Sequence[dict[str, Any]], runs_by_id: dict[str, SiteRun]
@@ -435,7 +447,7 @@ def build_site(sources: Sequence[RunSource], out: Path, *, jobs: int = 1,
         w.page("paper.html", "paper.html.j2", **pages.paper_context(runs, paper))
         for run in runs:
             w.page(f"runs/{run.id}/index.html", "run.html.j2",
-                   **pages.run_context(run, paper, sections))
+                   tokens_note=tokens_note(run), **pages.run_context(run, paper, sections))
         known = {pid: p for pid, p in problems.items() if p is not None}
         _other_pages(w, runs, sections, known)
         episodes = episode_pages.write(render, Images(w.binary), w.binary)

@@ -48,8 +48,10 @@ def _svg(parts: list[str], title: str) -> Markup:
                   f'<title>{escape(title)}</title>{"".join(parts)}</svg>')
 
 
-def success_at_k_chart(success_at_k: Sequence[float]) -> Markup:
-    """The fraction of episodes solved within k proposals, k = 1..cap, as a step line."""
+def success_at_k_chart(success_at_k: Sequence[float | Fraction],
+                       title: str = "success@k") -> Markup:
+    """The fraction solved within k proposals, k = 1..cap, as a step line (one suite's: see
+    `benchmark.site.kcurves`)."""
     parts = _frame("proposals k", "solved within k (%)")
     n = len(success_at_k)
     if n:
@@ -62,23 +64,22 @@ def success_at_k_chart(success_at_k: Sequence[float]) -> Markup:
         for i in range(0, n, step):
             parts.append(f'<text class="tick" x="{_x(i, n)}" y="{H - BOTTOM + 12}" '
                          f'text-anchor="middle">{i + 1}</text>')
-    return _svg(parts, "success@k")
+    return _svg(parts, title)
 
 
-def obstacle_chart(points: Sequence[tuple[int, int, int, Sequence[float] | None]]) -> Markup:
-    """S% against obstacle count: (obstacles, successes, n, Wilson [lo, hi]) per count, with
-    the interval drawn as a bar."""
-    parts = _frame("obstacles", "S% (95% Wilson)")
+def obstacle_chart(points: Sequence[tuple[int, Fraction, str, Sequence[float] | None]]
+                   ) -> Markup:
+    """S% against obstacle count: (obstacles, rate, tooltip, 95% interval or None) per count
+    (see `benchmark.site.trials.obstacle_points`), the interval drawn as a bar."""
+    parts = _frame("obstacles", "S% (one value per problem)")
     n = len(points)
-    for i, (k, s, total, wilson) in enumerate(points):
+    for i, (k, rate, title, whisker) in enumerate(points):
         x = _x(i, n)
-        if wilson:
-            parts.append(f'<path class="whisker" d="M{x},{_y(Fraction(wilson[0]))}'
-                         f'V{_y(Fraction(wilson[1]))}"/>')
-        if total:
-            rate = Fraction(s, total)
-            parts.append(f'<circle class="dot" cx="{x}" cy="{_y(rate)}" r="3">'
-                         f'<title>{k} obstacles: {s}/{total}</title></circle>')
+        if whisker:
+            parts.append(f'<path class="whisker" d="M{x},{_y(Fraction(whisker[0]))}'
+                         f'V{_y(Fraction(whisker[1]))}"/>')
+        parts.append(f'<circle class="dot" cx="{x}" cy="{_y(rate)}" r="3">'
+                     f'<title>{escape(title)}</title></circle>')
         parts.append(f'<text class="tick" x="{x}" y="{H - BOTTOM + 12}" '
                      f'text-anchor="middle">{k}</text>')
     return _svg(parts, "S% by obstacle count")

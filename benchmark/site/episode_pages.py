@@ -26,6 +26,7 @@ from markupsafe import Markup
 from benchmark.problems.model import Problem
 from benchmark.recording import pools  # a module reference: tests swap its process_pool
 from benchmark.site import pages
+from benchmark.site.contact import verdict_headline
 from benchmark.site.episodes import episode_context
 from benchmark.site.rendering import Renderer
 from benchmark.site.runinfo import SiteRun
@@ -121,7 +122,8 @@ def episode_pages(render: Renderer, run: SiteRun, row: dict[str, Any],
                       if run.source.kind == "recorded" else None),
             transcript_path=(f"{run.source.shown_path}/episodes/{pid}/trial-{trial}.json"
                              if run.source.kind == "local" else None),
-            error=transcript.get("error"), **context)
+            error=transcript.get("error"),
+            headline=verdict_headline(problem, e, transcript), **context)
         run.forget_transcript(pid, trial)
 
 

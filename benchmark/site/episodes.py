@@ -17,6 +17,7 @@ from fractions import Fraction
 from typing import Any
 
 from benchmark.problems.model import Problem
+from benchmark.site.contact import describe_contacts
 from benchmark.site.formatting import coord
 from benchmark.site.svg import exact_number, exact_path, map_svg
 
@@ -98,6 +99,17 @@ def _witnesses(verdict: dict[str, Any] | None) -> list[tuple[Fraction, Fraction]
     return out
 
 
+def _disputed_contacts(problem: Problem | None, parsed: Sequence[Any] | None,
+                       turn: dict[str, Any]) -> list[str]:
+    """The contact kinds of a transcribed turn the framework accepted and the exact check
+    (under its semantics) rejects; empty for every other turn."""
+    loose = turn.get("verdict_framework_semantics")
+    if turn.get("framework_verdict") != "success" or not isinstance(loose, dict) \
+            or loose.get("valid"):
+        return []
+    return describe_contacts(problem, parsed, loose)
+
+
 def episode_context(problem: Problem | None, transcript: dict[str, Any],
                     image_src: ImageRef) -> dict[str, Any]:
     """The template context of one episode's turns and map.
@@ -153,6 +165,7 @@ def episode_context(problem: Problem | None, transcript: dict[str, Any],
             "framework_verdict": t.get("framework_verdict"),
             "framework_semantics_lines": describe_verdict(t["verdict_framework_semantics"], None)
             if t.get("verdict_framework_semantics") else None,
+            "contact_lines": _disputed_contacts(problem, parsed, t),
         })
         previous_feedback = t.get("feedback")
     return {"overview": overview, "turns": turns, "transcribed": transcript.get("kind") ==

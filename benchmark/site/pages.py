@@ -22,11 +22,13 @@ from benchmark.runs.metrics import (
     stats,
 )
 from benchmark.runs.table import display_name
-from benchmark.site.charts import failure_chart, obstacle_chart, success_at_k_chart
+from benchmark.site.charts import failure_chart, obstacle_chart
 from benchmark.site.comparisons import interval_points, pair_file, signed_points
 from benchmark.site.formatting import count, fixed, interval, p_value, percent
+from benchmark.site.kcurves import success_at_k_charts
 from benchmark.site.runinfo import SiteRun, reproduce_command
 from benchmark.site.svg import map_svg
+from benchmark.site.trials import obstacle_points, trial_cells, trials_note
 
 if TYPE_CHECKING:
     from benchmark.site.board import Row, SuiteSection, TrackTable
@@ -403,21 +405,6 @@ def flat(value: Mapping[str, Any]) -> list[tuple[str, str]]:
     return out
 
 
-def _obstacle_points(run: SiteRun) -> list[tuple[int, int, int, Sequence[float] | None]]:
-    pool = [e for e in run.episodes if e.get("suite") in ("random", "paper-random")]
-    if not pool:
-        pool = list(run.episodes)
-    by_k: dict[int, list[Mapping[str, Any]]] = {}
-    for e in pool:
-        if isinstance(e.get("n_obstacles"), int):
-            by_k.setdefault(e["n_obstacles"], []).append(e)
-    out = []
-    for k in sorted(by_k):
-        s = stats(by_k[k])
-        out.append((k, s["successes"], s["n"], s["wilson_95"]))
-    return out
-
-
 def _tracks_of(run: SiteRun, sections: Sequence[SuiteSection]) -> list[dict[str, Any]]:
     """The run's place in every track table it appears in, with its comparisons there."""
     out = []
@@ -467,6 +454,7 @@ def run_context(run: SiteRun, paper: PaperTables, sections: Sequence[SuiteSectio
             "key": key, "label": display_name(key),
             "problem_href": f"problems/{key}.html" if ":" not in key else None,
             "cells": stat_cells(groups[key]), "reported": reported,
+            "trials": trial_cells(run, key, episodes_by_group.get(key, [])),
             "episodes": [{"problem": e["problem"], "trial": e["trial"],
                           "outcome": e["outcome"], "N": e.get("N"),
                           "href": episode_href(run.id, e["problem"], e["trial"])
@@ -496,8 +484,9 @@ def run_context(run: SiteRun, paper: PaperTables, sections: Sequence[SuiteSectio
     return {
         "run": run_row(run), "rows": rows, "table_iv": table_iv is not None,
         "per_suite": per_suite, "tracks": _tracks_of(run, sections),
-        "charts": {"k": success_at_k_chart(overall.get("success_at_k") or []),
-                   "obstacles": obstacle_chart(_obstacle_points(run)),
+        "trials_note": trials_note(run),
+        "charts": {"k_suites": success_at_k_charts(run.episodes, run.suite_names, SUITE_LABELS),
+                   "obstacles": obstacle_chart(obstacle_points(run)),
                    "failures": failure_chart(overall.get("failure_breakdown") or {}, failed)},
         "failure_breakdown": sorted((overall.get("failure_breakdown") or {}).items()),
         "failed": failed,
