@@ -24,9 +24,11 @@ from benchmark.runs.metrics import (
 from benchmark.runs.table import display_name
 from benchmark.site.charts import failure_chart, obstacle_chart
 from benchmark.site.comparisons import interval_points, pair_file, signed_points
+from benchmark.site.differs import run_differences
 from benchmark.site.formatting import count, fixed, interval, p_value, percent
+from benchmark.site.front import front_summaries, table_name
 from benchmark.site.kcurves import success_at_k_charts
-from benchmark.site.runinfo import SiteRun, reproduce_command
+from benchmark.site.runinfo import SiteRun, reproduce_command, reproduce_download
 from benchmark.site.svg import map_svg
 from benchmark.site.trials import obstacle_points, trial_cells, trials_note
 
@@ -174,7 +176,8 @@ def track_context(table: TrackTable) -> dict[str, Any]:
                 **_effect_numbers(e)}
                for e in table.preset_effects]
     return {"key": table.key, "suite": table.suite, "standard": table.standard,
-            "differs": table.differs, "rows": rows, "effects": effects,
+            "name": table_name(table), "differs": table.differs, "rows": rows,
+            "effects": effects,
             "problems": table.problems, "smallest_p": p_value(table.smallest_p),
             "ranked": len(table.ranked)}
 
@@ -288,7 +291,8 @@ def transcribed_rows(runs: Sequence[SiteRun], paper: PaperTables) -> list[dict[s
         out.append({"id": run.id, "href": f"runs/{run.id}/index.html", "label": info["label"],
                     "preset": run.preset, "status": run.status,
                     "status_text": STATUS_TEXT.get(run.status, run.status),
-                    "compared": compared.get("label", ""), "rows": rows,
+                    "compared": compared.get("label", ""), "table": compared.get("table"),
+                    "rows": rows,
                     "all_match": all(r["matches"] for r in rows),
                     "disagreements": len(info.get("disagreements") or []),
                     "proposals": info.get("proposals_rechecked", 0),
@@ -313,6 +317,8 @@ def index_context(sections: Sequence[SuiteSection], runs: Sequence[SiteRun],
                    if any(r["status"] == s for r in all_rows + reported)],
     }
     return {"suites": suites, "reported": reported, "options": options,
+            "answers": [{**a, "label": SUITE_LABELS.get(a["suite"], a["suite"])}
+                        for a in front_summaries(sections, paper)],
             "transcribed": transcribed_rows(runs, paper), "runs": len(runs), "alpha": "0.05"}
 
 
@@ -364,7 +370,8 @@ def paper_section(table: PaperTable, runs: Sequence[SiteRun], caveat_ids: dict[s
                      "marks": sorted({caveat_ids[x] for x in c.caveats if x in caveat_ids})}
                     for c in table.columns],
         "runs": [{"id": r.id, "href": f"runs/{r.id}/index.html", "status": r.status,
-                  "model": r.model, "fine_tuned_on": r.fine_tuned_label} for r in runs],
+                  "model": r.model, "fine_tuned_on": r.fine_tuned_label,
+                  "differs": run_differences(r)} for r in runs],
         "rows": rows,
     }
 
@@ -377,9 +384,12 @@ def paper_context(runs: Sequence[SiteRun], paper: PaperTables) -> dict[str, Any]
         matching = [r for r in runs if r.preset == table.preset and r.source.kind != "transcribed"
                     and bool(r.fine_tuned_on) == fine_tuned]
         sections.append(paper_section(table, matching, caveat_ids))
+    transcribed = transcribed_rows(runs, paper)
+    for section in sections:  # each points at the transcribed runs of its columns, below
+        section["transcribed"] = [t for t in transcribed if t["table"] == section["number"]]
     return {"sections": sections, "source": paper.source, "pl_unit": paper.pl_unit,
             "pl_mark": caveat_ids.get("pl-waypoints", ""),
-            "transcribed": transcribed_rows(runs, paper),
+            "transcribed": transcribed,
             "caveats": [{"n": caveat_ids[k], "id": k, "text": paper.caveats[k]}
                         for k in sorted(paper.caveats)]}
 
@@ -491,6 +501,7 @@ def run_context(run: SiteRun, paper: PaperTables, sections: Sequence[SuiteSectio
         "failure_breakdown": sorted((overall.get("failure_breakdown") or {}).items()),
         "failed": failed,
         "command": command, "offline": offline, "source": run.source.shown_path,
+        "download": reproduce_download(run),
         "kind": run.source.kind, "failure": run.source.failure,
         "config": flat(run.config), "manifest": flat(manifest),
         "packages": [(k, "not installed" if v is None else v)

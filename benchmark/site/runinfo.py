@@ -24,7 +24,7 @@ from benchmark.site.tracks import Track, is_reference, track_of
 
 SUITE_ORDER = ("handcrafted", "random", "paper-random")
 
-__all__ = ["SiteRun", "site_runs", "load_problem_for", "reproduce_command"]
+__all__ = ["SiteRun", "site_runs", "load_problem_for", "reproduce_command", "reproduce_download"]
 
 
 @dataclass
@@ -327,11 +327,24 @@ def _run_flags(config: dict[str, Any]) -> list[str]:
     return flags
 
 
+PAPER_RUNS_FILE = "paper_runs_full.jsonl"
+PAPER_RUNS_FROM = f"../shared/reference/{PAPER_RUNS_FILE} from the project's reference data"
+
+
+def reproduce_download(run: SiteRun) -> dict[str, str] | None:
+    """The file a run's reproduce command needs that no checkout holds: its name and where it
+    comes from (a transcribed run's reference data); None where the command needs nothing."""
+    if run.source.kind == "transcribed":
+        return {"file": PAPER_RUNS_FILE, "source": PAPER_RUNS_FROM}
+    return None
+
+
 def reproduce_command(run: SiteRun) -> tuple[str, bool]:
     """(the command that reproduces the run, whether it runs offline)."""
     if run.source.kind == "transcribed":
-        return ("hintbench import-paper-runs --runs ../shared/reference/paper_runs_full.jsonl "
-                "--out transcribed"), True
+        # The file is downloaded, not in a user's checkout: the command names it alone and
+        # `reproduce_download` says where it comes from.
+        return f"hintbench import-paper-runs --runs {PAPER_RUNS_FILE} --out transcribed", True
     if run.source.kind == "recorded":
         return f"hintbench replay {shlex.quote(run.source.shown_path)}", True
     flags = " ".join(_run_flags(run.config))

@@ -33,7 +33,8 @@ from benchmark.problems.model import SUITES
 from benchmark.problems.suites import suite_hash, suite_ids
 from benchmark.runs.config import SUITE_DEFAULTS
 
-__all__ = ["STANDARD", "Track", "differences", "is_reference", "standard_track", "track_of"]
+__all__ = ["STANDARD", "Track", "differences", "is_reference", "short_differences", "standard_track",
+           "track_name", "track_of"]
 
 # Keys in the order differences are shown, with how to print them.
 FIELDS = ("problems", "trials", "max_feedback", "workspace_check", "free_space_slices",
@@ -150,6 +151,24 @@ def differences(track: Track, standard: Track) -> list[str]:
                 out.append(f"{LABELS[name]} {_shown(name, mine)} (standard "
                            f"{_shown(name, theirs)})")
     return out
+
+
+def short_differences(track: Track, standard: Track) -> list[str]:
+    """What a track changes, without the standard values: ["temperature 0", "max tokens 256"]."""
+    out = []
+    for name in FIELDS:
+        mine = track.get(name)
+        if mine != standard.get(name):
+            # The long wording of "problems" is in `differences`; a name keeps it short.
+            out.append("other problems" if name == "problems" else f"{LABELS[name]} "
+                       f"{_shown(name, mine)}")
+    return out
+
+
+def track_name(track: Track, standard: Track) -> str:
+    """A track's name for people: "standard track", or what differs ("temperature 0, max
+    tokens 256"); the hash in `Track.key` is only an anchor id."""
+    return ", ".join(short_differences(track, standard)) or "standard track"
 
 
 def is_reference(config: Mapping[str, Any], recording: Mapping[str, Any] | None) -> bool:
