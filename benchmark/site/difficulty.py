@@ -21,12 +21,9 @@ def mean_rate_over_runs(runs: Sequence[SiteRun], problem_id: str) -> tuple[Fract
 
     A run whose every trial of the problem is an error has no rate and is left out; no run
     with a rate gives (None, 0)."""
-    rates = []
-    for run in runs:
-        outcomes = [e.get("outcome") for e in run.episodes_of(problem_id)]
-        measured = [o for o in outcomes if o in ("success", "failure")]
-        if measured:
-            rates.append(Fraction(measured.count("success"), len(measured)))
+    # Each run's per-problem rates are computed once, for the whole site (`SiteRun.rates`).
+    rates = [by_problem[problem_id] for run in runs for by_problem in run.rates.values()
+             if problem_id in by_problem]
     if not rates:
         return None, 0
     return sum(rates, Fraction(0)) / len(rates), len(rates)

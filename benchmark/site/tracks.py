@@ -138,31 +138,25 @@ def _shown(name: str, value: Any) -> str:
     return str(value)
 
 
+def _changed(track: Track, standard: Track) -> list[str]:
+    """The settings (in FIELDS order) whose value differs from the standard track's."""
+    return [name for name in FIELDS if track.get(name) != standard.get(name)]
+
+
 def differences(track: Track, standard: Track) -> list[str]:
     """What a track changes from its suite's standard track, e.g. ["feedback cap 40 (standard
     20)", "workspace check off (standard on)"]."""
-    out = []
-    for name in FIELDS:
-        mine, theirs = track.get(name), standard.get(name)
-        if mine != theirs:
-            if name == "problems":
-                out.append(_shown(name, mine))
-            else:
-                out.append(f"{LABELS[name]} {_shown(name, mine)} (standard "
-                           f"{_shown(name, theirs)})")
-    return out
+    return [_shown(name, track.get(name)) if name == "problems"
+            else f"{LABELS[name]} {_shown(name, track.get(name))} (standard "
+                 f"{_shown(name, standard.get(name))})"
+            for name in _changed(track, standard)]
 
 
 def short_differences(track: Track, standard: Track) -> list[str]:
     """What a track changes, without the standard values: ["temperature 0", "max tokens 256"]."""
-    out = []
-    for name in FIELDS:
-        mine = track.get(name)
-        if mine != standard.get(name):
-            # The long wording of "problems" is in `differences`; a name keeps it short.
-            out.append("other problems" if name == "problems" else f"{LABELS[name]} "
-                       f"{_shown(name, mine)}")
-    return out
+    # The long wording of "problems" is in `differences`; a name keeps it short.
+    return ["other problems" if name == "problems" else f"{LABELS[name]} "
+            f"{_shown(name, track.get(name))}" for name in _changed(track, standard)]
 
 
 def track_name(track: Track, standard: Track) -> str:
