@@ -3,6 +3,10 @@
 Semantics (closed sets; see docs/checker.md): a path is valid when its first waypoint is in the
 start set, its last in the goal set, no segment meets any obstacle (touching collides), and,
 with workspace containment on (the default), every waypoint lies in the workspace.
+
+For a disc robot of radius r > 0 (the problem's `radius`, or the `radius` argument), "meets"
+is "comes within r of" and the disc around every waypoint must lie in the workspace
+(docs/checker.md, "A robot with a body").
 """
 
 from __future__ import annotations
@@ -33,8 +37,10 @@ def check_path(
     *,
     engine: str = "exact",
     workspace_check: bool = True,
+    radius: Fraction | None = None,
 ) -> Verdict:
-    """The verdict on `path` (exact waypoints, e.g. from `parse_path`) for `problem`."""
+    """The verdict on `path` (exact waypoints, e.g. from `parse_path`) for `problem`, for a
+    robot of the problem's radius, or of `radius` when given (an experiment's override)."""
     if not path:
         raise BadInputError("a path needs at least one waypoint")
     for w in path:
@@ -45,7 +51,8 @@ def check_path(
                                                 or not isinstance(c, Fraction | int)):
                 raise BadInputError("waypoints must be exact numbers (Fraction or int); read "
                                     "input with parse_path, never through binary floats")
-    return check_parsed_path(problem, path, engine=engine, workspace_check=workspace_check)
+    return check_parsed_path(problem, path, engine=engine, workspace_check=workspace_check,
+                             radius=radius)
 
 
 def check_parsed_path(
@@ -54,6 +61,7 @@ def check_parsed_path(
     *,
     engine: str = "exact",
     workspace_check: bool = True,
+    radius: Fraction | None = None,
 ) -> Verdict:
     """`check_path` for a path that `parse_path` (or `path_of_loaded`) returned: one or more
     waypoints whose coordinates are all Fractions. The same verdict, without testing every
@@ -64,7 +72,13 @@ def check_parsed_path(
             raise BadInputError(f"the z3 engine checks at most {MAX_Z3_PAIRS:,} segment-obstacle "
                                 f"pairs and this path has {pairs:,}; use --engine exact (the "
                                 "same verdicts, much faster)")
-    facts = _path_facts(engine)(problem, path, workspace_check)
+    r = problem.radius if radius is None else radius
+    if r:
+        if r < 0:
+            raise BadInputError(f"a robot radius is >= 0 (got {r})")
+        facts = _radius_path_facts(engine)(problem, path, workspace_check, r)
+    else:
+        facts = _path_facts(engine)(problem, path, workspace_check)
     return assemble_verdict(path, facts, workspace_check)
 
 
@@ -86,6 +100,20 @@ def _path_facts(engine: str) -> PathFactsOf:
         raise BadInputError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     _FACTS[engine] = path_facts
     return path_facts
+
+
+RadiusPathFactsOf = Callable[[Problem, Sequence[Point], bool, Fraction], PathFacts]
+
+
+def _radius_path_facts(engine: str) -> RadiusPathFactsOf:
+    """The engine's facts for a disc robot."""
+    if engine == "exact":
+        from benchmark.checker.clearance import radius_path_facts
+        return radius_path_facts
+    if engine == "z3":
+        from benchmark.checker.z3_engine import radius_path_facts as z3_radius_path_facts
+        return z3_radius_path_facts
+    raise BadInputError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
 
 
 __all__ = ["ENGINES", "Hit", "SegmentCollision", "Verdict", "check_parsed_path", "check_path",

@@ -10,18 +10,37 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from fractions import Fraction
 from typing import Any
 
-from benchmark.geometry.numbers import format_exact
+from benchmark.geometry.numbers import format_exact, sqrt_rounded
 from benchmark.geometry.polygon import Point
 
 
 @dataclass(frozen=True)
 class Hit:
-    """Segment meets obstacle `obstacle`; `witness` is an exact point of segment ∩ obstacle."""
+    """Segment meets obstacle `obstacle`; `witness` is an exact point of segment ∩ obstacle.
+
+    For a robot of radius r > 0 a hit is a segment that comes within r of the obstacle:
+    `clearance_sq` is the exact square of the smallest distance between them, `witness` the
+    segment's point and `nearest` the obstacle's point of a closest pair. For a point robot
+    both are None (and are left out of the JSON, which is as it was before radii).
+    """
 
     obstacle: int
     witness: Point = field(compare=False)
+    clearance_sq: Fraction | None = field(default=None, compare=False)
+    nearest: Point | None = field(default=None, compare=False)
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"obstacle": self.obstacle,
+                               "witness": [format_exact(v) for v in self.witness]}
+        if self.clearance_sq is not None:
+            out["clearance_sq"] = format_exact(self.clearance_sq)
+            out["clearance"] = clearance_text(self.clearance_sq)
+        if self.nearest is not None:
+            out["nearest"] = [format_exact(v) for v in self.nearest]
+        return out
 
 
 @dataclass(frozen=True)
@@ -45,14 +64,17 @@ class Verdict:
     outside_workspace: tuple[int, ...]
     prefix: tuple[Point, ...]
     workspace_check: bool
+    # The robot's radius the verdict was reached for (0: a point robot).
+    radius: Fraction = Fraction(0)
 
     def colliding_pairs(self) -> list[tuple[int, int]]:
         """(segment, obstacle) pairs, sorted."""
         return [(c.segment, h.obstacle) for c in self.collisions for h in c.hits]
 
     def to_json(self) -> dict[str, Any]:
-        """JSON form: exact numbers as decimal strings, or "p/q" when they do not terminate."""
-        return {
+        """JSON form: exact numbers as decimal strings, or "p/q" when they do not terminate.
+        `radius` appears only when it is not 0 (a point robot's verdict is as it always was)."""
+        out = {
             "valid": self.valid,
             "starts_in_init": self.starts_in_init,
             "ends_in_goal": self.ends_in_goal,
@@ -60,10 +82,7 @@ class Verdict:
             "collisions": [
                 {
                     "segment": c.segment,
-                    "hits": [
-                        {"obstacle": h.obstacle, "witness": [format_exact(v) for v in h.witness]}
-                        for h in c.hits
-                    ],
+                    "hits": [h.to_json() for h in c.hits],
                 }
                 for c in self.collisions
             ],
@@ -72,6 +91,9 @@ class Verdict:
             "prefix": [[format_exact(x), format_exact(y)] for x, y in self.prefix],
             "workspace_check": self.workspace_check,
         }
+        if self.radius:
+            out["radius"] = format_exact(self.radius)
+        return out
 
 
 @dataclass
@@ -86,6 +108,18 @@ class PathFacts:
     hits: list[list[tuple[int, Point]]]
     # Whether the first waypoint itself lies in an obstacle (a prefix must be collision-free).
     first_point_collides: bool
+    # Each hit's (clearance_sq, nearest), parallel to `hits`, for a robot of radius > 0 (the
+    # z3 engine decides without measuring: its clearance_sq is None).
+    clearances: list[list[tuple[Fraction | None, Point]]] | None = None
+    radius: Fraction = Fraction(0)
+
+
+CLEARANCE_PLACES = 4
+
+
+def clearance_text(clearance_sq: Fraction) -> str:
+    """The clearance sqrt(clearance_sq) rounded half-even to 4 places, as a decimal string."""
+    return format_exact(sqrt_rounded(clearance_sq, CLEARANCE_PLACES))
 
 
 def segments_of(path: Sequence[Point]) -> list[tuple[Point, Point]]:
@@ -104,7 +138,7 @@ _new = object.__new__
 
 def _hit(obstacle: int, witness: Point) -> Hit:
     hit = _new(Hit)
-    hit.__dict__.update(obstacle=obstacle, witness=witness)
+    hit.__dict__.update(obstacle=obstacle, witness=witness, clearance_sq=None, nearest=None)
     return hit
 
 
@@ -116,11 +150,19 @@ def _segment_collision(segment: int, hits: tuple[Hit, ...]) -> SegmentCollision:
 
 def assemble_verdict(path: Sequence[Point], facts: PathFacts, workspace_check: bool) -> Verdict:
     """Build the verdict from an engine's facts. Pure; shared by every engine."""
-    collisions = tuple([
-        _segment_collision(s, tuple([_hit(o, w) for o, w in hits]))
-        for s, hits in enumerate(facts.hits)
-        if hits
-    ])
+    if facts.clearances is None:
+        collisions = tuple([
+            _segment_collision(s, tuple([_hit(o, w) for o, w in hits]))
+            for s, hits in enumerate(facts.hits)
+            if hits
+        ])
+    else:
+        collisions = tuple([
+            _segment_collision(s, tuple([Hit(o, w, sq, near) for (o, w), (sq, near)
+                                         in zip(hits, facts.clearances[s], strict=True)]))
+            for s, hits in enumerate(facts.hits)
+            if hits
+        ])
     inside = facts.inside_workspace
     outside: tuple[int, ...] = ()
     if workspace_check and False in inside:  # (a scan in C: most paths stay inside)
@@ -148,14 +190,13 @@ def assemble_verdict(path: Sequence[Point], facts: PathFacts, workspace_check: b
         outside_workspace=outside,
         prefix=prefix,
         workspace_check=workspace_check,
+        radius=facts.radius,
     )
     return verdict
 
 
 def without_witnesses(verdict: Verdict) -> Verdict:
     """The verdict with every witness set to (0, 0), for comparisons that ignore witnesses."""
-    from fractions import Fraction
-
     zero = (Fraction(0), Fraction(0))
     return replace(
         verdict,

@@ -14,6 +14,16 @@ solver. The answer must not depend on the machine's speed, so z3 runs with a fix
 and a resource limit (`rlimit`, counted in z3's own steps), never a wall-clock timeout. An
 `unknown` answer raises `SolverError`: it is never read as "no collision".
 
+For a disc robot of radius r > 0 (`radius_path_facts`) the twin of the exact engine's
+clearance test is the same question asked without distances to vertices: is there a point
+(x, y) of the segment and a point (u, v) of P with (x - u)^2 + (y - v)^2 <= r^2? The squared
+distance makes it nonlinear real arithmetic (QF_NRA), which z3 decides completely with its
+nlsat procedure (`SolverFor("QF_NRA")`). The disc around a waypoint p lies in the workspace
+when no point (u, v) with (u - px)^2 + (v - py)^2 <= r^2 is strictly outside an edge: one
+unsatisfiable query per edge. A model's pair is trusted only after an exact check that it lies
+on the segment and in P within r; z3 decides, it does not measure, so these verdicts carry no
+clearance figure (the exact engine's do).
+
 z3 is imported here and nowhere else in hintbench.
 """
 
@@ -124,6 +134,123 @@ def _confirm_witness(a: Point, b: Point, obstacle: Polygon, w: Point, label: str
         raise SolverError(f"z3's witness for {label} and obstacle {o} is not in both sets")
 
 
+class _RadiusSession(_Session):
+    """The disc robot's queries, in QF_NRA."""
+
+    def __init__(self, rlimit: int, radius: Fraction):
+        super().__init__(rlimit)
+        self.solver = z3.SolverFor("QF_NRA")
+        self.solver.set("random_seed", RANDOM_SEED)
+        self.solver.set("rlimit", rlimit)
+        self.u, self.v = z3.Reals("u v")
+        self.rr = _const(radius * radius)
+        self.radius = radius
+
+    def _near(self, x: z3.ArithRef, y: z3.ArithRef) -> z3.BoolRef:
+        dx, dy = x - self.u, y - self.v
+        return dx * dx + dy * dy <= self.rr
+
+    def segment_near(
+        self, a: Point, b: Point, obstacles: Sequence[Polygon], label: str
+    ) -> list[tuple[int, Point, Point]]:
+        """(obstacle, segment point, obstacle point) for every obstacle within r of [a, b]."""
+        s, t = self.solver, self.t
+        x = _const(a[0]) + t * _const(b[0] - a[0])
+        y = _const(a[1]) + t * _const(b[1] - a[1])
+        out: list[tuple[int, Point, Point]] = []
+        s.push()
+        try:
+            s.add(t >= 0, t <= 1)
+            for o, obstacle in enumerate(obstacles):
+                s.push()
+                try:
+                    s.add(*_inside(obstacle, self.u, self.v), self._near(x, y))
+                    if self._check(f"whether {label} comes within r of obstacle {o}"):
+                        m = s.model()
+                        tv = _value(m, t)
+                        on_segment = (a[0] + tv * (b[0] - a[0]), a[1] + tv * (b[1] - a[1]))
+                        on_obstacle = (_value(m, self.u), _value(m, self.v))
+                        _confirm_near(on_segment, on_obstacle, tv, obstacle, self.radius,
+                                      label, o)
+                        out.append((o, on_segment, on_obstacle))
+                finally:
+                    s.pop()
+        finally:
+            s.pop()
+        return out
+
+    def point_near(self, p: Point, polygon: Polygon, what: str) -> bool:
+        """Whether the closed disc around p meets the closed polygon."""
+        s = self.solver
+        s.push()
+        try:
+            s.add(*_inside(polygon, self.u, self.v), self._near(_const(p[0]), _const(p[1])))
+            return self._check(what)
+        finally:
+            s.pop()
+
+    def disc_inside(self, p: Point, polygon: Polygon, what: str) -> bool:
+        """Whether the closed disc around p lies in the closed convex polygon: no point of the
+        disc is strictly outside any edge."""
+        s = self.solver
+        for v, w in polygon.edges:
+            ex, ey = w[0] - v[0], w[1] - v[1]
+            s.push()
+            try:
+                s.add(self._near(_const(p[0]), _const(p[1])))
+                s.add(_const(ex) * (self.v - _const(v[1])) - _const(ey) * (self.u - _const(v[0]))
+                      < 0)
+                if self._check(what):
+                    return False
+            finally:
+                s.pop()
+        return True
+
+
+def _confirm_near(on_segment: Point, on_obstacle: Point, t: Fraction, obstacle: Polygon,
+                  radius: Fraction, label: str, o: int) -> None:
+    """A model's pair is trusted only after an exact check of what it claims."""
+    dx, dy = on_segment[0] - on_obstacle[0], on_segment[1] - on_obstacle[1]
+    if not (0 <= t <= 1 and contains_point(obstacle, on_obstacle)
+            and dx * dx + dy * dy <= radius * radius):
+        raise SolverError(f"z3's pair for {label} and obstacle {o} is not within r of both sets")
+
+
+def radius_path_facts(
+    problem: Problem, path: Sequence[Point], workspace_check: bool, radius: Fraction, *,
+    rlimit: int = RLIMIT
+) -> PathFacts:
+    """The z3 engine's facts for a disc robot of `radius` > 0 (the exact engine's meaning)."""
+    session = _RadiusSession(rlimit, radius)
+    starts_in_init = session.point_in(
+        path[0], problem.init, "whether waypoint 0 is in the start set"
+    )
+    ends_in_goal = session.point_in(
+        path[-1], problem.goal, f"whether waypoint {len(path) - 1} is in the goal set"
+    )
+    if workspace_check:
+        inside_ws = [
+            session.disc_inside(p, problem.workspace,
+                                f"whether the disc at waypoint {i} is in the workspace")
+            for i, p in enumerate(path)
+        ]
+    else:
+        inside_ws = [True] * len(path)
+    near = [
+        session.segment_near(a, b, problem.obstacles, f"segment {s}")
+        for s, (a, b) in enumerate(segments_of(path))
+    ]
+    first_point_collides = any(
+        session.point_near(path[0], obstacle, f"whether the disc at waypoint 0 meets obstacle {o}")
+        for o, obstacle in enumerate(problem.obstacles)
+    )
+    hits = [[(o, on_segment) for o, on_segment, _ in seg] for seg in near]
+    clearances: list[list[tuple[Fraction | None, Point]]] = [
+        [(None, on_obstacle) for _, _, on_obstacle in seg] for seg in near]
+    return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides,
+                     clearances=clearances, radius=radius)
+
+
 def path_facts(
     problem: Problem, path: Sequence[Point], workspace_check: bool, *, rlimit: int = RLIMIT
 ) -> PathFacts:
@@ -155,4 +282,4 @@ def path_facts(
     return PathFacts(starts_in_init, ends_in_goal, inside_ws, hits, first_point_collides)
 
 
-__all__ = ["RLIMIT", "path_facts"]
+__all__ = ["RLIMIT", "path_facts", "radius_path_facts"]

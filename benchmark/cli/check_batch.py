@@ -15,6 +15,7 @@ import os
 import sys
 import zlib
 from collections.abc import Callable, Iterator
+from fractions import Fraction
 from typing import Any, BinaryIO, TextIO
 
 from benchmark.checker import check_parsed_path, path_of_loaded
@@ -73,8 +74,8 @@ def _problem_of(line: str) -> Any:
     return ref if isinstance(ref, str) else None
 
 
-def answer(line: Line, engine: str, workspace_check: bool, problems: dict[str, Any]
-           ) -> str | None:
+def answer(line: Line, engine: str, workspace_check: bool, problems: dict[str, Any],
+           radius: Fraction | None = None) -> str | None:
     """The JSON output line (no newline) for one input line, None for a blank one. `problems`
     remembers each problem reference's problem once resolved (a reference that fails to
     resolve is tried again, and fails again, on each of its lines)."""
@@ -105,7 +106,8 @@ def answer(line: Line, engine: str, workspace_check: bool, problems: dict[str, A
         if problem_ref not in problems:
             problems[problem_ref] = resolve_problem(problem_ref)
         verdict = check_parsed_path(problems[problem_ref], path_of_loaded(item["path"]),
-                                    engine=engine, workspace_check=workspace_check)
+                                    engine=engine, workspace_check=workspace_check,
+                                    radius=radius)
         return verdict_line(problem_ref, engine, verdict)
     except (HintbenchError, NumberError, ValueError) as exc:
         out = {"problem": problem_ref, "line": lineno, "error": str(exc)}
@@ -116,7 +118,11 @@ def verdict_line(problem_ref: str, engine: str, verdict: Verdict) -> str:
     """`json.dumps({"problem": problem_ref, "engine": engine, **verdict.to_json()},
     sort_keys=True)`, written directly: building the dictionaries and encoding them cost more
     than the check of a short path. The same text for every verdict (tests/test_check_batch.py
-    compares them); the exact numbers' text (digits, "-", "." and "/") needs no escaping."""
+    compares them); the exact numbers' text (digits, "-", "." and "/") needs no escaping.
+    A disc robot's verdict (radius > 0, rare in a batch) takes the plain route."""
+    if verdict.radius:
+        return json.dumps({"problem": problem_ref, "engine": engine, **verdict.to_json()},
+                          sort_keys=True)
     fmt = format_exact
     collisions = ", ".join(
         '{"hits": [' + ", ".join(
@@ -139,9 +145,9 @@ _BOOL = {True: "true", False: "false"}
 
 
 def answer_chunk(lines: list[Line], engine: str, workspace_check: bool,
-                 problems: dict[str, Any]) -> str:
+                 problems: dict[str, Any], radius: Fraction | None = None) -> str:
     """The output of a chunk's lines: one line each, blank ones left out."""
-    answers = [answer(line, engine, workspace_check, problems) for line in lines]
+    answers = [answer(line, engine, workspace_check, problems, radius) for line in lines]
     return "".join(a + "\n" for a in answers if a is not None)
 
 
@@ -162,7 +168,8 @@ def _chunked(lines: Iterator[Line]) -> Callable[[], Chunk | None]:
 
 def run_batch(fh: BinaryIO, engine: str, workspace_check: bool, *, interactive: bool,
               jobs: int = 1, out: TextIO | None = None,
-              log: Callable[[str], None] = lambda _m: None) -> None:
+              log: Callable[[str], None] = lambda _m: None,
+              radius: Fraction | None = None) -> None:
     """Answer every line of `fh` on `out` (default stdout), in order. Interactive (stdin):
     each line is flushed as it is answered. Otherwise output is written a chunk at a time
     (flushing every line cost more than checking it), by this process and `jobs - 1` workers
@@ -173,17 +180,17 @@ def run_batch(fh: BinaryIO, engine: str, workspace_check: bool, *, interactive: 
         try:
             if interactive:
                 for line in read_lines(fh):
-                    text = answer(line, engine, workspace_check, problems)
+                    text = answer(line, engine, workspace_check, problems, radius)
                     if text is not None:
                         out.write(text + "\n")
                         out.flush()
                 return
             source = _chunked(read_lines(fh))
             if jobs > 1 and _size(fh) >= PARALLEL_MIN_BYTES:
-                _shared(source, jobs - 1, engine, workspace_check, problems, out, log)
+                _shared(source, jobs - 1, engine, workspace_check, problems, out, log, radius)
                 return
             while (chunk := source()) is not None:
-                out.write(answer_chunk(chunk[1], engine, workspace_check, problems))
+                out.write(answer_chunk(chunk[1], engine, workspace_check, problems, radius))
                 out.flush()
         finally:
             out.flush()
@@ -198,7 +205,7 @@ def _size(fh: BinaryIO) -> int:
 
 def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
             workspace_check: bool, problems: dict[str, Any], out: TextIO,
-            log: Callable[[str], None]) -> None:
+            log: Callable[[str], None], radius: Fraction | None = None) -> None:
     """Answer the chunks here and in `workers` workers (IN_FLIGHT chunks each at a time), writing
     each chunk's answers once every chunk before it is written."""
     from concurrent.futures import FIRST_COMPLETED, Future, wait
@@ -206,7 +213,7 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
     from benchmark.recording.pools import forking_pool
 
     def here(chunk: Chunk) -> str:
-        return answer_chunk(chunk[1], engine, workspace_check, problems)
+        return answer_chunk(chunk[1], engine, workspace_check, problems, radius)
 
     in_flight: dict[int, tuple[Chunk, Future[bytes]]] = {}
     ready: dict[int, str] = {}
@@ -228,7 +235,7 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
     # (measured 2026-12-15: 0-15% less wall time in 5 of 6 alternating rounds, 5% more in one).
     import benchmark.checker.exact  # noqa: F401
     written = 0
-    with forking_pool(workers, _MODULES, _init_worker, (engine, workspace_check)) as pool:
+    with forking_pool(workers, _MODULES, _init_worker, (engine, workspace_check, radius)) as pool:
         while True:
             for place in [p for p, (_c, f) in in_flight.items() if f.done()]:
                 collect(place)  # first, so that the top-up below refills what they freed
@@ -267,9 +274,9 @@ def _shared(source: Callable[[], Chunk | None], workers: int, engine: str,
 _state: dict[str, Any] = {}
 
 
-def _init_worker(engine: str, workspace_check: bool) -> None:
+def _init_worker(engine: str, workspace_check: bool, radius: Fraction | None = None) -> None:
     """A worker's settings, and its own table of resolved problems."""
-    _state.update(engine=engine, workspace_check=workspace_check, problems={})
+    _state.update(engine=engine, workspace_check=workspace_check, problems={}, radius=radius)
 
 
 def _worker_chunk(chunk: Chunk) -> bytes:
@@ -277,5 +284,6 @@ def _worker_chunk(chunk: Chunk) -> bytes:
     result pipe's buffer (64 KB on Linux), so the worker would wait for this process to read it,
     and this process reads between its own steps: ~15 ms lost a chunk. zlib at level 1 makes it
     ~5x smaller in ~1 ms."""
-    text = answer_chunk(chunk[1], _state["engine"], _state["workspace_check"], _state["problems"])
+    text = answer_chunk(chunk[1], _state["engine"], _state["workspace_check"], _state["problems"],
+                        _state["radius"])
     return zlib.compress(text.encode("utf-8"), 1)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import sys
+from fractions import Fraction
 from typing import BinaryIO
 
 import click
 
 from benchmark.checker import check_path, parse_path
-from benchmark.checker.verdict import Verdict
-from benchmark.cli.options import engine_option, json_option, no_workspace_option
+from benchmark.checker.verdict import Hit, Verdict, clearance_text
+from benchmark.cli.options import engine_option, json_option, no_workspace_option, radius_option
 from benchmark.errors import BadInputError
 from benchmark.geometry.numbers import format_exact
 from benchmark.problems.suites import resolve_problem
@@ -19,11 +20,18 @@ from benchmark.text import clip
 
 def _print_verdict(problem_id: str, verdict: Verdict) -> None:
     mark = "VALID" if verdict.valid else "INVALID"
+    robot = f", a disc robot of radius {format_exact(verdict.radius)}" if verdict.radius else ""
     click.echo(f"{problem_id}: {mark} ({verdict.n_segments} segment(s), "
-               f"workspace check {'on' if verdict.workspace_check else 'off'})")
+               f"workspace check {'on' if verdict.workspace_check else 'off'}{robot})")
     click.echo(f"  starts in start set: {'yes' if verdict.starts_in_init else 'NO'}")
     click.echo(f"  ends in goal set:    {'yes' if verdict.ends_in_goal else 'NO'}")
     for c in verdict.collisions:
+        if verdict.radius:
+            for h in c.hits:
+                click.echo(f"  segment {c.segment + 1} passes {_clearance(h)} from obstacle "
+                           f"{h.obstacle + 1}; the robot needs more than "
+                           f"{format_exact(verdict.radius)}")
+            continue
         hits = ", ".join(
             f"obstacle {h.obstacle + 1} (witness point ({format_exact(h.witness[0])}, "
             f"{format_exact(h.witness[1])}))"
@@ -32,9 +40,21 @@ def _print_verdict(problem_id: str, verdict: Verdict) -> None:
         click.echo(f"  segment {c.segment + 1} collides with {hits}")
     if verdict.outside_workspace:
         idx = ", ".join(str(i + 1) for i in verdict.outside_workspace)
-        click.echo(f"  waypoint(s) outside the workspace: {idx}")
+        where = "whose disc leaves the workspace" if verdict.radius else "outside the workspace"
+        click.echo(f"  waypoint(s) {where}: {idx}")
     click.echo(f"  correct prefix: {len(verdict.prefix)} waypoint(s)")
     click.echo("  (numbers above count from 1; --json gives 0-based indices)")
+
+
+def _clearance(hit: Hit) -> str:
+    """A hit's clearance in words: the rounded distance and the closest pair."""
+    if hit.clearance_sq is None:  # the z3 engine decides without measuring
+        return "within the radius"
+    near = ""
+    if hit.nearest is not None:
+        near = (f" (at ({format_exact(hit.witness[0])}, {format_exact(hit.witness[1])}), "
+                f"nearest ({format_exact(hit.nearest[0])}, {format_exact(hit.nearest[1])}))")
+    return f"{clearance_text(hit.clearance_sq)}{near}"
 
 
 def _open_batch(paths_file: str) -> BinaryIO:
@@ -53,11 +73,12 @@ def _open_batch(paths_file: str) -> BinaryIO:
 @click.option("--paths-file", type=str, help="Batch mode: JSONL of {problem, path}; '-' = stdin.")
 @engine_option
 @no_workspace_option
+@radius_option
 @json_option
 @click.option("--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
               help="Batch mode on a file: this process and N-1 workers check its lines.")
 def check(problem: str | None, path_text: str | None, paths_file: str | None, engine: str,
-          no_workspace: bool, as_json: bool, jobs: int) -> None:
+          no_workspace: bool, radius: Fraction | None, as_json: bool, jobs: int) -> None:
     """Check a path against a problem and print the verdict.
 
     PROBLEM is a shipped id or a problem file ending in .json. Exits 0 whenever the check ran,
@@ -69,6 +90,7 @@ def check(problem: str | None, path_text: str | None, paths_file: str | None, en
       hintbench check easy --path '[[0.5, 0.5], [1.5, 1.5], [3.5, 1.5], [4.5, 4.5]]'  # -> VALID
       hintbench check easy --path '[[0.5, 0.5], [4.5, 4.5]]' --engine z3   # -> INVALID
       echo '{"problem": "maze", "path": [[0.5, 3.5]]}' | hintbench check --paths-file - --json
+      hintbench check easy --path '[[0.5, 0.5], [1.5, 1.5], [3.5, 1.5], [4.5, 4.5]]' --radius 0.25
     """
     workspace_check = not no_workspace
     if paths_file is not None:
@@ -85,13 +107,13 @@ def check(problem: str | None, path_text: str | None, paths_file: str | None, en
         from benchmark.cli.check_batch import run_batch
 
         run_batch(fh, engine, workspace_check, interactive=paths_file == "-", jobs=jobs,
-                  log=lambda m: click.echo(m, err=True))
+                  log=lambda m: click.echo(m, err=True), radius=radius)
         return
     if problem is None or path_text is None:
         raise BadInputError("give PROBLEM and --path '[[x, y], ...]' (or --paths-file F --json)")
     prob = resolve_problem(problem)
     verdict = check_path(prob, parse_path(path_text), engine=engine,
-                         workspace_check=workspace_check)
+                         workspace_check=workspace_check, radius=radius)
     if as_json:
         click.echo(json.dumps({"problem": problem, "engine": engine, **verdict.to_json()},
                               sort_keys=True, indent=2))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import click
 
 from benchmark.checker import ENGINES
@@ -21,6 +23,25 @@ no_workspace_option = click.option(
     "did; Maze and Scots can then be walked around outside their walls).",
 )
 json_option = click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+
+
+def _radius_value(_ctx: click.Context, _param: click.Parameter, value: str | None) -> Any:
+    if value is None:
+        return None
+    from benchmark.errors import ProblemFileError
+    from benchmark.problems.io import radius_of
+
+    try:
+        return radius_of(value, "--radius")
+    except ProblemFileError as exc:
+        raise click.BadParameter(str(exc).removeprefix("--radius: ")) from None
+
+
+radius_option = click.option(
+    "--radius", type=str, default=None, callback=_radius_value, metavar="R",
+    help="Check for a disc robot of radius R (an exact decimal >= 0) instead of the problem's "
+    "own radius (0, a point, unless the problem file says otherwise): an experiment's "
+    "override (docs/checker.md, 'A robot with a body').")
 
 
 def run_options(func):  # type: ignore[no-untyped-def]

@@ -323,3 +323,20 @@ def round_half_even(value: Fraction, decimals: int) -> Fraction:
     """Round exactly to `decimals` places (ties to even); used for certificates and printing."""
     scale = 10**decimals
     return Fraction(round(value * scale), scale)
+
+
+def sqrt_rounded(value: Fraction, decimals: int) -> Fraction:
+    """sqrt(value) rounded exactly to `decimals` places, ties to even, for value >= 0.
+
+    No float and no root of a non-square is ever formed: m = floor(sqrt(value) * 10^d) is
+    isqrt(floor(value * 10^(2d))), and m + 1/2 is compared with sqrt(value) * 10^d by squares.
+    """
+    if value < 0:
+        raise ValueError("sqrt_rounded takes a value >= 0")
+    scale = 10**decimals
+    scaled_sq = value * scale * scale
+    m = math.isqrt(scaled_sq.numerator // scaled_sq.denominator)
+    half_sq = Fraction((2 * m + 1) ** 2, 4)  # (m + 1/2)^2
+    if scaled_sq > half_sq or (scaled_sq == half_sq and m % 2 == 1):
+        m += 1
+    return Fraction(m, scale)

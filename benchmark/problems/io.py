@@ -1,24 +1,34 @@
 """Reading and writing problem files: exact numbers in, canonical bytes out.
 
 A problem file is JSON with `schema_version`, `id`, `suite`, `name`, `init`, `goal`,
-`obstacles`, `workspace`, `source` and `difficulty`. Files are written with sorted keys, the
+`obstacles`, `workspace`, `source` and `difficulty`, and `radius` (the robot's, a terminating
+decimal >= 0) when it is not 0. Files are written with sorted keys, the
 shortest exact decimals (no exponent, `-0` as `0`) and a trailing newline, so the same problem
 always has the same bytes.
 """
 
 from __future__ import annotations
 
+from decimal import Decimal
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 from benchmark.errors import ProblemFileError
 from benchmark.fileio import write_text_atomic
-from benchmark.geometry.numbers import NumberError, loads_exact, to_fraction
+from benchmark.geometry.numbers import NumberError, is_terminating, loads_exact, to_fraction
 from benchmark.geometry.polygon import Polygon, PolygonError, polygons_intersect
 from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.limits import MAX_PROBLEM_BYTES
 from benchmark.problems.canonical import dumps_canonical, dumps_compact, polygon_json
-from benchmark.problems.model import ID_PATTERN, SCHEMA_VERSION, SUITES, Problem, geometry_text
+from benchmark.problems.model import (
+    ID_PATTERN,
+    SCHEMA_VERSION,
+    SUITES,
+    ZERO,
+    Problem,
+    geometry_text,
+)
 
 REQUIRED_KEYS = ("schema_version", "id", "suite", "name", "init", "goal", "obstacles", "workspace")
 
@@ -38,6 +48,24 @@ def _polygon(raw: Any, what: str, where: str) -> Polygon:
         return Polygon.from_vertices(vertices)
     except PolygonError as exc:
         raise ProblemFileError(f"{where}: {what} {exc}") from None
+
+
+def radius_of(raw: Any, where: str) -> Fraction:
+    """A robot radius as given in a problem file or on the command line: an exact,
+    terminating decimal >= 0 (absent or null is 0, the point robot)."""
+    if raw is None:
+        return ZERO
+    if isinstance(raw, bool) or not isinstance(raw, (int, Fraction, Decimal, str)):
+        raise ProblemFileError(f"{where}: radius must be a number >= 0, e.g. 0.25")
+    try:
+        value = to_fraction(raw, bounded=True)
+    except NumberError as exc:
+        raise ProblemFileError(f"{where}: radius: {exc}") from None
+    if value < 0:
+        raise ProblemFileError(f"{where}: radius {raw} is negative; use 0 for a point robot")
+    if not is_terminating(value):  # a Fraction given by a caller may not terminate (1/3)
+        raise ProblemFileError(f"{where}: radius must be a terminating decimal")
+    return value
 
 
 def problem_from_dict(data: Any, where: str = "<problem>") -> Problem:
@@ -81,6 +109,7 @@ def problem_from_dict(data: Any, where: str = "<problem>") -> Problem:
     difficulty = data.get("difficulty")
     if difficulty is not None and not isinstance(difficulty, dict):
         raise ProblemFileError(f"{where}: difficulty must be an object or null")
+    radius = radius_of(data.get("radius"), where)
     return Problem(
         id=pid,
         suite=suite,
@@ -89,6 +118,7 @@ def problem_from_dict(data: Any, where: str = "<problem>") -> Problem:
         goal=goal,
         obstacles=obstacles,
         workspace=workspace,
+        radius=radius,
         source=source,
         difficulty=difficulty,
         warnings=tuple(warnings),
@@ -112,8 +142,9 @@ def load_problem(path: str | Path) -> Problem:
 
 
 def problem_to_dict(problem: Problem) -> dict[str, Any]:
-    """The problem as a JSON-ready dict (numbers stay exact Fractions)."""
-    return {
+    """The problem as a JSON-ready dict (numbers stay exact Fractions). `radius` is written
+    only when it is not 0, so a point robot's file has the bytes it had before radii."""
+    doc = {
         "schema_version": SCHEMA_VERSION,
         "id": problem.id,
         "suite": problem.suite,
@@ -125,6 +156,9 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         "source": problem.source,
         "difficulty": problem.difficulty,
     }
+    if problem.radius:
+        doc["radius"] = problem.radius
+    return doc
 
 
 _DUMPED: IdentityCache = {}
@@ -156,5 +190,6 @@ __all__ = [
     "load_problem",
     "problem_from_dict",
     "problem_to_dict",
+    "radius_of",
     "write_problem",
 ]
