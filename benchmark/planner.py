@@ -19,6 +19,10 @@ Method (a visibility graph on an exact grid):
    minimum segment count). Ties go to the lower node index.
 4. **Retry.** With no path, eps is halved down to `MIN_CLEARANCE`; then `PlannerError`. The
    planner never claims a problem is infeasible.
+5. **A robot with a body.** For a problem with radius r > 0 the same planner runs on the point
+   robot's problem whose obstacles are grown by r and whose workspace is shrunk by it (exact
+   certified polygons: `benchmark/inflation.py`), and its paths are then checked by the exact
+   radius checker; eps is the clearance beyond the grown obstacles.
 
 Lengths are floats built from IEEE basic operations only (`sqrt` of the correctly rounded
 exact squared length, summed in path order), so they are the same on every platform.
@@ -73,6 +77,7 @@ class Solution:
     clearance: Fraction
     fewest_path: tuple[Point, ...]
     fewest_segments: int
+    radius: Fraction = Fraction(0)  # the robot's (0: a point)
 
 
 def path_length(path: Sequence[Point]) -> float:
@@ -395,6 +400,8 @@ def solve(problem: Problem, *, workspace_check: bool = True,
     tried; halving still goes on down to MIN_CLEARANCE.
     """
     schedule = clearance_schedule(None if clearance is None else to_fraction(clearance))
+    if problem.radius:
+        return _solve_disc(problem, workspace_check, schedule[0])
     start = _Seeds.of(problem.init, problem, workspace_check)
     goal = _Seeds.of(problem.goal, problem, workspace_check)
     for eps in schedule:
@@ -423,9 +430,30 @@ def solve(problem: Problem, *, workspace_check: bool = True,
     )
 
 
+def _solve_disc(problem: Problem, workspace_check: bool, first_clearance: Fraction) -> Solution:
+    """`solve` for a disc robot: the point planner among grown obstacles, then the exact radius
+    check of both paths."""
+    from dataclasses import replace
+
+    from benchmark.inflation import point_robot_problem
+
+    point = point_robot_problem(problem, workspace_check)
+    try:
+        found = solve(point, workspace_check=workspace_check, clearance=first_clearance)
+    except PlannerError as exc:
+        raise PlannerError(f"{exc} (for a disc robot of radius {format_exact(problem.radius)}, "
+                           "planning among the obstacles grown by it)") from None
+    for path in (found.path, found.fewest_path):
+        if not check_path(problem, path, workspace_check=workspace_check).valid:
+            raise PlannerError(f"{problem.id}: internal error, the planner's path failed the "
+                               "exact radius check; please report it")
+    return replace(found, radius=problem.radius)
+
+
 def difficulty_record(solution: Solution, *, workspace_check: bool = True) -> dict[str, Any]:
-    """The JSON-ready `difficulty` field for a solution (exact certificate, decimal strings)."""
-    return {
+    """The JSON-ready `difficulty` field for a solution (exact certificate, decimal strings);
+    `radius` only for a disc robot."""
+    record = {
         "oracle_length": f"{solution.length:.6f}",  # correctly rounded on every platform
         "oracle_segments": solution.n_segments,
         "fewest_segments": solution.fewest_segments,
@@ -433,6 +461,9 @@ def difficulty_record(solution: Solution, *, workspace_check: bool = True) -> di
         "certificate": [[x, y] for x, y in solution.path],
         "workspace_check": workspace_check,
     }
+    if solution.radius:
+        record["radius"] = format_exact(solution.radius)
+    return record
 
 
 def difficulty_of(problem: Problem) -> dict[str, Any]:
