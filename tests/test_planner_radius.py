@@ -151,3 +151,34 @@ def test_every_oracle_path_passes_the_exact_radius_check(problem, radius):
     assert check_path(disc, solution.path).valid
     assert check_path(disc, solution.fewest_path).valid
     assert check_path(disc, solution.path, engine="z3").valid
+
+
+# --- the shipped disc suites ----------------------------------------------------------------
+
+def test_the_disc_suites_regenerate_byte_for_byte():
+    from benchmark.problems.disc_suites import handcrafted_r, random_r
+    from benchmark.problems.io import dump_problem
+    from benchmark.problems.suites import DATA_DIR, suite_ids
+
+    for suite, built in (("handcrafted-r", handcrafted_r(load_suite("handcrafted"))),
+                         ("random-r", random_r())):
+        assert [p.id for p in built] == suite_ids(suite)
+        for p in built:
+            shipped = (DATA_DIR / suite / f"{p.id}.json").read_text(encoding="utf-8")
+            assert shipped == dump_problem(p), (p.id, "rerun tools/generate_disc_suites.py")
+
+
+@pytest.mark.parametrize("suite", ["handcrafted-r", "random-r"])
+def test_every_disc_certificate_is_valid_at_its_radius_in_both_engines(suite):
+    problems = load_suite(suite)
+    assert len(problems) == (10 if suite == "handcrafted-r" else 100)
+    radii = {p.radius for p in problems}
+    assert radii <= {F("0.1"), F("0.25"), F("0.5"), F(1)}
+    if suite == "random-r":
+        assert len(radii) == 4 and all(
+            sum(p.n_obstacles == k for p in problems) == 20 for k in range(1, 6))
+    for p in problems:
+        path = [tuple(F(c) for c in w) for w in p.difficulty["certificate"]]
+        assert check_path(p, path).valid, p.id
+        if suite == "handcrafted-r":
+            assert check_path(p, path, engine="z3").valid, p.id

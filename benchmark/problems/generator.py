@@ -30,7 +30,7 @@ from pathlib import Path
 
 from benchmark.checker import check_path
 from benchmark.errors import BadInputError, PlannerError
-from benchmark.geometry.numbers import round_half_even
+from benchmark.geometry.numbers import format_decimal, round_half_even
 from benchmark.geometry.polygon import Polygon, polygons_intersect
 from benchmark.planner import Solution, difficulty_record, path_length, solve
 from benchmark.problems.io import problem_from_dict, write_problem
@@ -52,6 +52,9 @@ VARIED_CORNER_TENTHS = (-15, 195)
 VARIED_MIN_DISTANCE_TENTHS = 100
 MAX_OBSTACLES = 10
 MAX_COUNT = 10_000
+# The disc robot's radii (issue 31): `random-r` draws one per instance, `handcrafted-r` takes
+# the largest its oracle still solves.
+RADII = (Fraction(1, 10), Fraction(1, 4), Fraction(1, 2), Fraction(1))
 CERTIFICATE_DECIMALS = 3
 # Safety valves: with these geometries a quadrilateral is accepted within a few draws and the
 # planner solves every draw it was tried on, so hitting a cap means a bug, not bad luck.
@@ -138,15 +141,17 @@ def draw_quadrilateral(rng: Xoshiro256StarStar, tile: int, g: int,
 
 
 def _problem(obstacles: list[Polygon], index: int, width: int, k: int, seed: int, g: int,
-             redraws: int, endpoints: tuple[Polygon, Polygon] | None = None) -> Problem:
+             redraws: int, endpoints: tuple[Polygon, Polygon] | None = None,
+             radius: Fraction | None = None) -> Problem:
     ii = str(index).rjust(width, "0")
     init, goal = endpoints or (START, GOAL)
-    prefix = "vrand" if endpoints else "rand"
+    prefix = "vrand" if endpoints else "rrand" if radius is not None else "rand"
+    disc = f" (disc r = {format_decimal(radius)})" if radius is not None else ""
     doc = {
         "schema_version": 1,
         "id": f"{prefix}-k{k}-{ii}",
-        "suite": "random",
-        "name": f"Random {k} obstacle{'s' if k > 1 else ''} #{ii}",
+        "suite": "random-r" if radius is not None else "random",
+        "name": f"Random {k} obstacle{'s' if k > 1 else ''} #{ii}{disc}",
         "init": [list(v) for v in init.vertices],
         "goal": [list(v) for v in goal.vertices],
         "obstacles": [[list(v) for v in o.vertices] for o in obstacles],
@@ -166,6 +171,9 @@ def _problem(obstacles: list[Polygon], index: int, width: int, k: int, seed: int
     }
     if endpoints:  # only then, so the fixed-endpoint files keep their bytes
         doc["source"]["endpoints"] = "varied"  # type: ignore[index]
+    if radius is not None:  # likewise: a point robot's file has no radius key
+        doc["radius"] = radius
+        doc["source"]["radii"] = [format_decimal(r) for r in RADII]  # type: ignore[index]
     return problem_from_dict(doc, f"generated {prefix}-k{k}-{ii}")
 
 
@@ -206,7 +214,16 @@ def generate(obstacles: int, count: int, seed: int) -> list[Problem]:
     return _generate(obstacles, count, seed, varied=False)
 
 
-def _generate(obstacles: int, count: int, seed: int, *, varied: bool) -> list[Problem]:
+def generate_disc(obstacles: int, count: int, seed: int) -> list[Problem]:
+    """As `generate`, for a disc robot: after its obstacles, every instance draws its radius
+    from `RADII` (uniformly, from the same stream), and it is kept only when the oracle solves
+    it at that radius (otherwise the whole instance is redrawn, as for an unsolvable point
+    draw). Ids are `rrand-k<K>-<i>`, the suite `random-r`."""
+    return _generate(obstacles, count, seed, varied=False, disc=True)
+
+
+def _generate(obstacles: int, count: int, seed: int, *, varied: bool,
+              disc: bool = False) -> list[Problem]:
     _check_args(obstacles, count, seed)
     rng = Xoshiro256StarStar.from_seed(seed)
     g = tiles_per_side(obstacles)
@@ -218,7 +235,10 @@ def _generate(obstacles: int, count: int, seed: int, *, varied: bool) -> list[Pr
             endpoints = draw_endpoints(rng) if varied else None
             tiles = sorted(rng.sample_indices(g * g, obstacles))
             quads = [draw_quadrilateral(rng, t, g, endpoints or (START, GOAL)) for t in tiles]
-            problem = _problem(quads, index, width, obstacles, seed, g, redraws, endpoints)
+            # Drawn only for a disc suite, so the point suites' streams are unchanged.
+            radius = RADII[rng.randbelow(len(RADII))] if disc else None
+            problem = _problem(quads, index, width, obstacles, seed, g, redraws, endpoints,
+                               radius)
             try:
                 solution = certify(problem)
             except PlannerError:
@@ -263,5 +283,6 @@ def generate_to_dir(obstacles: int, count: int, seed: int, out_dir: str | Path) 
     return paths
 
 
-__all__ = ["draw_endpoints", "generate", "generate_to_dir", "generate_varied", "strict_hull",
+__all__ = ["RADII", "draw_endpoints", "generate", "generate_disc", "generate_to_dir",
+           "generate_varied", "strict_hull",
            "tile_bounds", "tiles_per_side"]
