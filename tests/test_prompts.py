@@ -102,13 +102,15 @@ def test_parse_error_feedback_repeats_the_format():
     assert "## Your problem" not in text  # chat protocol: the problem is in the history
 
 
-@pytest.mark.parametrize("answer_format", ["text", "json"])
-def test_template_edits_bump_the_benchmark_version(answer_format):
+@pytest.mark.parametrize("answer_format, disc", [("text", False), ("json", False),
+                                                  ("text", True), ("json", True)])
+def test_template_edits_bump_the_benchmark_version(answer_format, disc):
     from benchmark import BENCHMARK_VERSION
     from benchmark.prompts.render import RELEASED_TEMPLATE_HASHES
 
     released = RELEASED_TEMPLATE_HASHES.get(BENCHMARK_VERSION, {})
-    assert released.get(answer_format) == template_hash(answer_format), (
+    key = f"{answer_format}+disc" if disc else answer_format
+    assert released.get(key) == template_hash(answer_format, disc=disc), (
         f"the {answer_format} prompt templates changed: bump BENCHMARK_VERSION in "
         "benchmark/__init__.py, add the new hashes to RELEASED_TEMPLATE_HASHES and re-record "
         "every shipped run in the same change"

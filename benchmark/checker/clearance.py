@@ -24,7 +24,7 @@ from fractions import Fraction
 
 from benchmark.checker.exact import compile_problem, path_facts
 from benchmark.checker.verdict import PathFacts
-from benchmark.geometry.polygon import Point
+from benchmark.geometry.polygon import Point, Polygon
 from benchmark.problems.model import Problem
 
 # A squared distance num / den (den > 0), in units of 1 / scale^2, with the closest pair
@@ -76,6 +76,20 @@ def segment_clearance(ax: int, ay: int, bx: int, by: int, vertices: Sequence[tup
                         _on(vx, vy, wx, wy, tn, td, scale))
     assert best is not None  # a polygon has at least three vertices
     return best
+
+
+def pair_clearance(a: Point, b: Point, polygon: Polygon) -> tuple[Fraction, Point, Point]:
+    """(squared distance, segment point, obstacle point) between the closed segment [a, b] and
+    a convex polygon the segment does not meet: a pure function of the geometry, which the
+    hints use so that both engines' verdicts give the same prompt."""
+    scale = math.lcm(*(c.denominator for p in (a, b, *polygon.vertices) for c in p))
+    def ints(p: Point) -> tuple[int, int]:
+        return (p[0].numerator * (scale // p[0].denominator),
+                p[1].numerator * (scale // p[1].denominator))
+    (ax, ay), (bx, by) = ints(a), ints(b)
+    num, den, on_segment, on_obstacle = segment_clearance(
+        ax, ay, bx, by, [ints(v) for v in polygon.vertices], scale)
+    return Fraction(num, den * scale * scale), on_segment, on_obstacle
 
 
 def _scale_for(problem: Problem, path: Sequence[Point], radius: Fraction) -> int:
@@ -156,4 +170,4 @@ def _clear_of_line(x: int, y: int, line: tuple[int, int, int], rr: int) -> bool:
     return value >= 0 and value * value >= rr * (a * a + b * b)
 
 
-__all__ = ["radius_path_facts", "segment_clearance"]
+__all__ = ["pair_clearance", "radius_path_facts", "segment_clearance"]

@@ -12,7 +12,7 @@ from typing import Any
 from benchmark.checker.verdict import Verdict
 from benchmark.geometry.decimal_text import decimal_text
 from benchmark.geometry.polygon import Point
-from benchmark.hints.collision import CollisionHint, collision_hint
+from benchmark.hints.collision import CollisionHint, ContactHit, collision_hint
 from benchmark.hints.free_space import FreeSpaceHint, free_space_hint
 from benchmark.problems.model import Problem
 
@@ -50,6 +50,13 @@ def _pt(p: Point) -> list[str]:
     return [decimal_text(p[0]), decimal_text(p[1])]
 
 
+def _hit_json(hit: ContactHit) -> dict[str, Any]:
+    out: dict[str, Any] = {"obstacle": hit.obstacle, "contact": _pt(hit.contact)}
+    if hit.clearance is not None:  # a disc robot's near miss only: point transcripts unchanged
+        out["clearance"] = decimal_text(hit.clearance)
+    return out
+
+
 def hints_to_json(h: Hints) -> dict[str, Any]:
     """The hints as stored in a transcript (1-based numbers, as printed)."""
     out: dict[str, Any] = {
@@ -65,8 +72,7 @@ def hints_to_json(h: Hints) -> dict[str, Any]:
             "starts_in_init": c.starts_in_init,
             "ends_in_goal": c.ends_in_goal,
             "segments": [
-                {"segment": s.number, "hits": [
-                    {"obstacle": x.obstacle, "contact": _pt(x.contact)} for x in s.hits]}
+                {"segment": s.number, "hits": [_hit_json(x) for x in s.hits]}
                 for s in c.segments
             ],
             "outside_workspace": [w.number for w in c.outside],

@@ -12,11 +12,12 @@ or waypoint, so it terminates.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
+from benchmark.checker.clearance import pair_clearance
 from benchmark.checker.verdict import Verdict
-from benchmark.geometry.numbers import round_half_even
+from benchmark.geometry.numbers import round_half_even, sqrt_rounded
 from benchmark.geometry.polygon import (
     Point,
     Polygon,
@@ -33,6 +34,10 @@ from benchmark.problems.model import Problem
 class ContactHit:
     obstacle: int  # 1-based, as printed
     contact: Point
+    # A disc robot's near miss (the segment comes within r without meeting the obstacle): the
+    # clearance, rounded (`disc_clearance`), and `contact` is the segment's closest point.
+    # None when the segment meets the obstacle, and always for a point robot.
+    clearance: Fraction | None = None
 
 
 @dataclass(frozen=True)
@@ -95,12 +100,47 @@ def _contact_point(a: Point, b: Point, vertices: tuple[Point, ...]) -> Point:
     return (round_half_even(mid[0], MAX_DECIMALS), round_half_even(mid[1], MAX_DECIMALS))
 
 
+def disc_contact(a: Point, b: Point, obstacle: Polygon, radius: Fraction) -> ContactHit:
+    """A disc robot's hit on an obstacle (0-based index set by the caller), from the geometry
+    alone: a segment that meets the obstacle gets its contact point; a near miss gets its
+    clearance and the segment's closest point, printed with at most 6 decimals."""
+    if segment_polygon_interval(a, b, obstacle) is not None:
+        return ContactHit(0, contact_point(a, b, obstacle))
+    clearance_sq, on_segment, _ = pair_clearance(a, b, obstacle)
+    near = shortest_point(on_segment, lambda p: abs(p[0] - on_segment[0]) <= _HALF_UNIT
+                          and abs(p[1] - on_segment[1]) <= _HALF_UNIT)
+    assert near is not None  # the 6-decimal rounding itself is within half a unit
+    return ContactHit(0, near, disc_clearance(clearance_sq, radius))
+
+
+_HALF_UNIT = Fraction(1, 2 * 10**MAX_DECIMALS)
+
+
+def disc_clearance(clearance_sq: Fraction, radius: Fraction) -> Fraction:
+    """The clearance sqrt(clearance_sq) rounded to 4 places, or to more (up to 8) when 4 would
+    print the radius itself for a clearance that is not exactly it ("passes 0.25 ... needs more
+    than 0.25" is said only of an exact touch)."""
+    for places in range(4, 9):
+        rounded = sqrt_rounded(clearance_sq, places)
+        if rounded != radius or clearance_sq == radius * radius:
+            return rounded
+    return rounded
+
+
 def collision_hint(problem: Problem, path: tuple[Point, ...], verdict: Verdict) -> CollisionHint:
     """The collision hint for a parsed proposal and its verdict."""
     segments = []
     for c in verdict.collisions:
         a = path[c.segment]
         b = path[c.segment + 1] if len(path) > 1 else a
+        if problem.radius:
+            hits = tuple(
+                replace(disc_contact(a, b, problem.obstacles[h.obstacle], problem.radius),
+                        obstacle=h.obstacle + 1)
+                for h in c.hits
+            )
+            segments.append(SegmentHint(c.segment + 1, a, b, hits))
+            continue
         hits = tuple(
             ContactHit(h.obstacle + 1, contact_point(a, b, problem.obstacles[h.obstacle]))
             for h in c.hits

@@ -6,6 +6,13 @@ y-centres instead. On each line, one point per maximal free interval inside the 
 interval's midpoint, printed with the fewest decimals (at most 6) that keep it strictly inside
 the interval. These are suggestions; success never depends on using them.
 
+For a disc robot of radius r (issue 31) the same slices are cut through the obstacles grown by
+r and the workspace shrunk by it (`benchmark/inflation.py`: certified to contain every point
+within r of an obstacle, and to keep the disc inside), so every suggested point is one where
+the whole disc fits; each is then verified by the exact radius checker, and one that failed
+would be left out. A stretch narrower than the grown polygons' few-grid-step slack is missed:
+the hint may say less than the geometry allows, never more.
+
 The paper's framework used one slice at x = xmin(I) + (cx(G) - cx(I)) / 2 (9.0 on the random
 problems, where K = 1 here gives 10.0) and tested membership by exact float equality; hintbench
 does neither.
@@ -13,13 +20,13 @@ does neither.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
 from benchmark.geometry.numbers import is_terminating, round_half_even
 from benchmark.geometry.polygon import Point, Polygon
 from benchmark.hints.decimals import shortest_value
-from benchmark.problems.model import Problem
+from benchmark.problems.model import ZERO, Problem
 
 
 @dataclass(frozen=True)
@@ -109,6 +116,8 @@ def free_space_hint(problem: Problem, slices: int) -> FreeSpaceHint:
 
 
 def _free_space_hint(problem: Problem, slices: int) -> FreeSpaceHint:
+    if problem.radius:
+        return _disc_free_space_hint(problem, slices)
     axis = 0
     c0, c1 = _centre(problem.init, 0), _centre(problem.goal, 0)
     if c0 == c1:
@@ -122,3 +131,24 @@ def _free_space_hint(problem: Problem, slices: int) -> FreeSpaceHint:
                 c = round_half_even(c, 6)
             lines.append(FreeLine(c, free_points_on_line(problem, axis, c)))
     return FreeSpaceHint("x" if axis == 0 else "y", tuple(lines))
+
+
+def _disc_free_space_hint(problem: Problem, slices: int) -> FreeSpaceHint:
+    """The free-space hint for a disc robot (see the module text)."""
+    from benchmark.checker import check_path
+    from benchmark.errors import PlannerError
+    from benchmark.inflation import point_robot_problem
+
+    try:
+        point = point_robot_problem(problem, workspace_check=True)
+    except PlannerError:  # the disc fits nowhere in the workspace: no slice has a point
+        plain = _free_space_hint(replace(problem, radius=ZERO), slices)
+        return FreeSpaceHint(plain.axis, tuple(FreeLine(line.value, ()) for line in plain.lines))
+    # The grown problem has the same start and goal sets, hence the same slice lines.
+    hint = _free_space_hint(point, slices)
+    lines = []
+    for line in hint.lines:
+        kept = tuple(p for p in line.points
+                     if not (v := check_path(problem, (p,))).collisions and not v.outside_workspace)
+        lines.append(FreeLine(line.value, kept))
+    return FreeSpaceHint(hint.axis, tuple(lines))

@@ -16,6 +16,12 @@ What the picture shows (a square image, `size` x `size` pixels, 384 by default):
   an overlap shows red);
 * an optional path: black segments 2 px wide and a 5 x 5 black square at each waypoint. The
   parts of a path outside the view are clipped exactly; waypoints outside are not marked.
+* for a disc robot of radius r (issue 31) only: the band where its centre must not go (each
+  obstacle grown by r, `inflation.grow`, within r / cos 15° of the true rounded band) in light
+  red under the obstacles, and the area the disc sweeps along the path (each segment's
+  capsule, drawn as the hull of two 32-gons of radius r) in grey, over the band and under the
+  obstacles (redrawn on top) and the path. These use two more palette colours (`DISC_PALETTE`),
+  so a point robot's image, palette and bytes are what they always were.
 
 The view is the workspace's bounding box, its larger side widened by a margin of 4% at each end,
 centred in the square; the y axis points up. The view's corners map to the centres of the
@@ -85,6 +91,10 @@ PALETTE: tuple[tuple[int, int, int], ...] = (
     (0, 0, 0),  # path
 )
 _PALETTE_BYTES = bytes(c for rgb in PALETTE for c in rgb)
+BAND, SWEPT = 8, 9
+DISC_PALETTE = PALETTE + ((248, 190, 190), (160, 160, 160))  # clearance band, swept disc
+_DISC_PALETTE_BYTES = bytes(c for rgb in DISC_PALETTE for c in rgb)
+_SWEPT_SIDES = 32
 # PNG compression: zlib's run-length strategy (Z_RLE) suits flat colour runs; it encodes in about
 # half the time of the default level 6 and a tenth of level 9 (what `optimize=True` picks), for
 # files ~15-25% larger than those, still far below the 12 KB budget (see tools/bench_image.py).
@@ -360,7 +370,7 @@ def _base_map(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
 
 def _draw_base(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
     im = Image.new("P", (view.size, view.size), WHITE)
-    im.putpalette(_PALETTE_BYTES)
+    im.putpalette(_DISC_PALETTE_BYTES if problem.radius else _PALETTE_BYTES)
     draw = ImageDraw.Draw(im)
     ws = _polygon_pixels(view, mapper, problem.workspace)
     _fill(draw, ws, WORKSPACE)
@@ -368,11 +378,54 @@ def _draw_base(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
     _draw_grid(draw, view, max(xmax - xmin, ymax - ymin))
     if len(ws) >= 2:
         draw.line(ws + ws[:1], fill=DARK)
+    if problem.radius:
+        from benchmark.inflation import grow
+
+        for obstacle in problem.obstacles:
+            _fill(draw, _polygon_pixels(view, mapper, grow(obstacle, problem.radius)), BAND)
     _fill(draw, _polygon_pixels(view, mapper, problem.goal), GREEN)
     _fill(draw, _polygon_pixels(view, mapper, problem.init), BLUE)
     for obstacle in problem.obstacles:
         _fill(draw, _polygon_pixels(view, mapper, obstacle), RED)
     return im
+
+
+def _float_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Convex hull in floats (monotone chain): drawing only, never a verdict."""
+    pts = sorted(set(points))
+    if len(pts) < 3:
+        return pts
+
+    def turn(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    def chain(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        out: list[tuple[float, float]] = []
+        for p in seq:
+            while len(out) >= 2 and turn(out[-2], out[-1], p) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    return chain(pts)[:-1] + chain(pts[::-1])[:-1]
+
+
+def _draw_swept(draw: ImageDraw.ImageDraw, view: View, path: Sequence[Point],
+                radius: Fraction) -> None:
+    """The area a disc of `radius` sweeps along the path, in pixel space (floats: IEEE basic
+    operations and correctly rounded sin/cos of the same angles, so the same on every
+    platform)."""
+    scale, x0, y1 = float(view.scale), float(view.x0), float(view.y1)
+    r = float(radius) * scale
+    ring = [(r * math.cos(2 * math.pi * k / _SWEPT_SIDES), r * math.sin(2 * math.pi * k / _SWEPT_SIDES))
+            for k in range(_SWEPT_SIDES)]
+    centres = [((float(x) - x0) * scale, (y1 - float(y)) * scale) for x, y in path]
+    pairs = list(zip(centres, centres[1:], strict=False)) or [(centres[0], centres[0])]
+    for (ax, ay), (bx, by) in pairs:
+        hull = _float_hull([(cx + dx, cy + dy) for cx, cy in ((ax, ay), (bx, by))
+                            for dx, dy in ring])
+        if len(hull) >= 3:
+            draw.polygon([(round(u), round(v)) for u, v in hull], fill=SWEPT)
 
 
 def render_map(
@@ -388,7 +441,12 @@ def render_map(
 
     im = _base_map(problem, view, mapper).copy()
     if points:
-        _draw_path(ImageDraw.Draw(im), view, mapper, points)
+        draw = ImageDraw.Draw(im)
+        if problem.radius:
+            _draw_swept(draw, view, points, problem.radius)
+            for obstacle in problem.obstacles:
+                _fill(draw, _polygon_pixels(view, mapper, obstacle), RED)
+        _draw_path(draw, view, mapper, points)
 
     buf = io.BytesIO()
     im.save(buf, format="PNG", **_PNG_OPTIONS)

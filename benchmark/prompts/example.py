@@ -1,9 +1,12 @@
 """The worked example shown in every initial prompt: a small problem of hintbench's own.
 
-A test checks that `EXAMPLE_PATH` is valid for `EXAMPLE_PROBLEM` under the exact checker.
+A test checks that `EXAMPLE_PATH` is valid for `EXAMPLE_PROBLEM` under the exact checker, and
+for a disc robot of `DISC_EXAMPLE_RADIUS`, the radius the disc prompts' example states.
 """
 
 from __future__ import annotations
+
+from fractions import Fraction
 
 from benchmark.checker.path import parse_path
 from benchmark.geometry.numbers import loads_exact
@@ -22,3 +25,6 @@ EXAMPLE_PROBLEM = problem_from_dict(
     "prompt example",
 )
 EXAMPLE_PATH = parse_path("[[0.5, 0.5], [0.5, 3], [5.5, 3], [5.5, 0.5]]")
+# The disc prompts show the same example for a robot of this radius: the path passes 1 above
+# the obstacle and stays 1 inside the workspace's top, so it is valid for any radius below 1.
+DISC_EXAMPLE_RADIUS = Fraction(1, 2)

@@ -37,8 +37,10 @@ def check_versions(doc: dict[str, Any], where: Path) -> None:
         raise ReplayMismatch(f"{safe_text(where.name)}: recorded with another JSON answer schema "
                              f"(sha256 {clip(m.get('answer_schema_sha256'))}); install the "
                              "hintbench that recorded it, or re-record the run")
+    disc_hash = m.get("disc_template_hash")
     if m.get("benchmark_version") != BENCHMARK_VERSION \
-            or m.get("template_hash") != template_hash(answer_format):
+            or m.get("template_hash") != template_hash(answer_format) \
+            or (disc_hash is not None and disc_hash != template_hash(answer_format, disc=True)):
         raise ReplayMismatch(
             f"{safe_text(where.name)}: recorded with benchmark_version {clip(m.get('benchmark_version'))} "
             f"(hintbench {clip(m.get('hintbench_version'))}, commit {clip(m.get('git_commit'))}); "

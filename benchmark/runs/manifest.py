@@ -90,7 +90,8 @@ def problems_hash(problems: list[Problem]) -> str:
 def build_manifest(problems: list[Problem], suites: tuple[str, ...],
                    answer_format: str = "text") -> dict[str, Any]:
     """What produced a run. `template_hash` is the hash of the run's answer format's template
-    set; a json run also records the sha256 of the answer schema its requests carry."""
+    set; a json run also records the sha256 of the answer schema its requests carry, and a run
+    with a disc robot's problems the hash of the format's disc variant (`disc_template_hash`)."""
     commit, dirty = git_commit()
     manifest = {
         "hintbench_version": __version__,
@@ -108,4 +109,6 @@ def build_manifest(problems: list[Problem], suites: tuple[str, ...],
     if answer_format != "text":
         manifest["answer_format"] = answer_format
         manifest["answer_schema_sha256"] = schema_sha256()
+    if any(p.radius for p in problems):  # only then: a point robot's manifest is unchanged
+        manifest["disc_template_hash"] = template_hash(answer_format, disc=True)
     return manifest
