@@ -210,6 +210,8 @@ def run_episode(problem: Problem, config: RunConfig, model: Model, trial: int) -
         "tokens": ({"prompt": tokens_prompt, "completion": tokens_completion}
                    if tokens_reported else None),
     }
+    if problem.radius:  # a disc robot's episode only: a point robot's summary is unchanged
+        summary["radius"] = decimal_text(problem.radius)
     if success_path is not None:
         length = euclidean_length(success_path)
         summary.update(N=n_proposals, PL=max(1, len(success_path) - 1),

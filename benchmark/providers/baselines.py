@@ -86,7 +86,8 @@ def greedy_path(problem: Problem, prompt: str, previous: list[Point] | None) -> 
     if fb.goal_ok is False:
         path[-1] = goal
     xs = [v[0] for v in problem.workspace.vertices]
-    margin = round_half_even((max(xs) - min(xs)) / 50, 3) or Fraction(1, 10)
+    # A disc robot's detour keeps its radius clear of the obstacle, on top of the margin.
+    margin = (round_half_even((max(xs) - min(xs)) / 50, 3) or Fraction(1, 10)) + problem.radius
     if fb.collisions:
         segment, obstacles = fb.collisions[0]
         if segment <= len(path) - 1 and obstacles:

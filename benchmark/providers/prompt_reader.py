@@ -49,6 +49,13 @@ def read_problem(prompt: str) -> Problem:
         for m in re.finditer(r"^Obstacle \d+: (.*)$", block, re.M)
     ]
     ws_text = _line(block, "Workspace")
+    robot = _line(block, "Robot")  # a disc robot's prompt only: "a disc of radius R"
+    radius = Fraction(0)
+    if robot is not None:
+        m = re.fullmatch(rf"a disc of radius ({_NUM})", robot)
+        if m is None:
+            raise BadInputError(f"the prompt's robot line {robot!r} is not 'a disc of radius R'")
+        radius = to_fraction(m.group(1))
     init_p, goal_p = Polygon.from_vertices(_points(init)), Polygon.from_vertices(_points(goal))
     if ws_text is not None:
         workspace = Polygon.from_vertices(_points(ws_text))
@@ -61,7 +68,7 @@ def read_problem(prompt: str) -> Problem:
             (min(xs) - pad, min(ys) - pad), (max(xs) + pad, min(ys) - pad),
             (max(xs) + pad, max(ys) + pad), (min(xs) - pad, max(ys) + pad)])
     return Problem("from-prompt", "prompt", "from prompt", init_p, goal_p, tuple(obstacles),
-                   workspace)
+                   workspace, radius=radius)
 
 
 def states_workspace(prompt: str) -> bool:
@@ -103,7 +110,15 @@ def read_feedback(prompt: str) -> FeedbackReading | None:
     for m in re.finditer(r"^Collision: segment (\d+) from .*? hits (.*)\.$", prompt, re.M):
         obstacles = [int(o) for o in re.findall(r"obstacle (\d+) at", m.group(2))]
         r.collisions.append((int(m.group(1)), obstacles))
-    r.outside = [int(n) for n in re.findall(r"^Workspace: waypoint (\d+) ", prompt, re.M)]
+    # A disc robot's hints: one line per (segment, obstacle), "runs into obstacle K at (x, y)."
+    # or "passes C from obstacle K, closest at (x, y); ...", merged per segment in order.
+    disc: dict[int, list[int]] = {}
+    for m in re.finditer(r"^Collision: segment (\d+) from .*? (?:runs into|passes \S+ from) "
+                         r"obstacle (\d+)", prompt, re.M):
+        disc.setdefault(int(m.group(1)), []).append(int(m.group(2)))
+    r.collisions.extend(disc.items())
+    r.outside = [int(n) for n in re.findall(r"^Workspace: (?:at )?waypoint (\d+) ", prompt,
+                                            re.M)]
     m = re.search(r"^Correct prefix: your path is correct up to waypoint \d+: (\[.*?\])\.", prompt,
                   re.M)
     if m:

@@ -2,7 +2,8 @@
 
 It is saved in every run's `run.json` and never `exec`'d. Defaults are per suite, as in the
 paper: handcrafted problems get 10 trials and 20 feedback rounds; random and paper-random
-problems 1 trial and 5 rounds. An episode makes at most `1 + max_feedback` proposals.
+problems 1 trial and 5 rounds (handcrafted-r and random-r, the disc robot's, as their point
+suites). An episode makes at most `1 + max_feedback` proposals.
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ SUITE_DEFAULTS = {  # suite -> (trials, max_feedback), from the paper
     "handcrafted": (10, 20),
     "random": (1, 5),
     "paper-random": (1, 5),
+    # The disc robot's suites (issue 31) take their point suites' budgets.
+    "handcrafted-r": (10, 20),
+    "random-r": (1, 5),
 }
 OTHER_DEFAULTS = (1, 5)  # problems given as files
 

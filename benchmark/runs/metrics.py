@@ -74,7 +74,7 @@ HANDCRAFTED_ORDER = (
     "scots",
 )
 # Obstacle-count suites: grouped by obstacle count, listed in this order after the handcrafted.
-COUNT_SUITES = ("random", "paper-random")
+COUNT_SUITES = ("random", "paper-random", "random-r")
 FAILURE_REASONS = ("start", "goal", "collision", "workspace", "format")
 OUTCOMES = ("success", "failure", "error")
 
@@ -141,6 +141,8 @@ def group_key(summary: Mapping[str, Any]) -> str:
 def _order_key(key: str) -> tuple[int, int, str]:
     if key in HANDCRAFTED_ORDER:
         return (0, HANDCRAFTED_ORDER.index(key), "")
+    if key.endswith("-disc") and key[:-5] in HANDCRAFTED_ORDER:  # handcrafted-r, after them
+        return (0, len(HANDCRAFTED_ORDER) + HANDCRAFTED_ORDER.index(key[:-5]), "")
     m = _COUNT_KEY.match(key)
     if m and m["suite"] in COUNT_SUITES:
         return (1 + COUNT_SUITES.index(m["suite"]), int(m["k"]), "")
@@ -155,8 +157,9 @@ def group_order(keys: Iterable[str]) -> list[str]:
 
 
 def _suite_order(suites: Iterable[str]) -> list[str]:
-    fixed = ("handcrafted", *COUNT_SUITES)
-    return sorted(set(suites), key=lambda s: (fixed.index(s), "") if s in fixed else (3, s))
+    fixed = ("handcrafted", *COUNT_SUITES[:2], "handcrafted-r", *COUNT_SUITES[2:])
+    return sorted(set(suites), key=lambda s: (fixed.index(s), "") if s in fixed
+                  else (len(fixed), s))
 
 
 # --------------------------------------------------------------------------- validation

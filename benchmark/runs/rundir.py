@@ -16,7 +16,7 @@ from typing import Any
 from benchmark.errors import BadInputError
 from benchmark.fileio import write_text_atomic
 from benchmark.jsonio import loads_json, read_json_file
-from benchmark.problems.model import Problem
+from benchmark.problems.model import SUITES, Problem
 from benchmark.problems.suites import load_suite, resolve_problem
 from benchmark.runs.config import RunConfig
 from benchmark.runs.manifest import build_manifest
@@ -143,8 +143,7 @@ def execute_run(
     rd = RunDir(run_dir)
     rd.prepare(config, resume=resume, force=force)
     suites = tuple(dict.fromkeys([*config.suites, *(p.suite for p in problems
-                                                   if p.suite in ("handcrafted", "random",
-                                                                  "paper-random"))]))
+                                                   if p.suite in SUITES)]))
     manifest = build_manifest(problems, suites, config.answer_format)
     rd.write_run(run_document(config, manifest, [], None, "incomplete"))
     jobs = [(p, t) for p in problems for t in range(config.trials_for(p.suite))]

@@ -45,7 +45,9 @@ DISPLAY_NAMES = dict(
         strict=True,
     )
 )
-_SUITE_PREFIX = {"random": "", "paper-random": "paper "}
+# handcrafted-r's problems (issue 31): the same names, marked as the disc robot's.
+DISPLAY_NAMES.update({f"{pid}-disc": f"{name} (disc)" for pid, name in list(DISPLAY_NAMES.items())})
+_SUITE_PREFIX = {"random": "", "paper-random": "paper ", "random-r": "disc "}
 TEXT_WIDTH = 160
 _CAPTION = (
     "S%: success rate over n episodes (error episodes excluded, counted as err); "

@@ -44,7 +44,10 @@ if TYPE_CHECKING:
     from benchmark.site.pairs import PairTest
 
 SUITE_LABELS = {"handcrafted": "Handcrafted problems", "random": "Random problems (hintbench's "
-                "generator)", "paper-random": "The paper's random problems"}
+                "generator)", "paper-random": "The paper's random problems",
+                "handcrafted-r": "Handcrafted problems for a disc robot (hintbench's extension)",
+                "random-r": "Random problems for a disc robot (hintbench's extension)"}
+DISC_SUITES = ("handcrafted-r", "random-r")  # hintbench's extension (issue 31)
 STATUS_TEXT = {"verified": "verified", "failed": "failed verification", "local": "local",
                "transcribed": "transcribed, re-checked", "reported": "reported"}
 
@@ -402,6 +405,8 @@ def paper_context(runs: Sequence[SiteRun], paper: PaperTables) -> dict[str, Any]
     return {"sections": sections, "source": paper.source, "pl_unit": paper.pl_unit,
             "pl_mark": caveat_ids.get("pl-waypoints", ""),
             "transcribed": transcribed,
+            # Only when a disc robot's run is on the site, so a point-only site is unchanged.
+            "disc_suites": any(s in DISC_SUITES for run in runs for s in run.suite_names),
             "caveats": [{"n": caveat_ids[k], "id": k, "text": paper.caveats[k]}
                         for k in sorted(paper.caveats)]}
 

@@ -46,9 +46,13 @@ def make_environment() -> Environment:
     """The site's jinja2 environment: autoescape on for every template, undefined is an error,
     control characters escaped in every printed string. Templates are not re-read while it
     lives (`auto_reload=False`): a build is one pass over fixed templates."""
-    return _SiteEnvironment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
-                       undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-                       keep_trailing_newline=True, finalize=_visible, auto_reload=False)
+    from benchmark.geometry.decimal_text import decimal_text
+
+    env = _SiteEnvironment(loader=PackageLoader("benchmark.site", "templates"), autoescape=True,
+                           undefined=StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+                           keep_trailing_newline=True, finalize=_visible, auto_reload=False)
+    env.filters["decimal"] = decimal_text  # an exact number as the prompts print it
+    return env
 
 
 class Renderer:

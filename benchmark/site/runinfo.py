@@ -26,7 +26,7 @@ from benchmark.site.formatting import slug as make_slug
 from benchmark.site.one_denominator import scored_episodes
 from benchmark.site.tracks import Track, is_reference, track_of
 
-SUITE_ORDER = ("handcrafted", "random", "paper-random")
+SUITE_ORDER = ("handcrafted", "random", "paper-random", "handcrafted-r", "random-r")
 
 __all__ = ["SiteRun", "site_runs", "load_problem_for", "reproduce_command", "reproduce_download"]
 
@@ -167,7 +167,9 @@ class SiteRun:
 
     def track(self, suite: str) -> Track:
         ids = [str(e.get("problem")) for e in self.episodes if e.get("suite") == suite]
-        return track_of(self.config, self.manifest, suite, ids)
+        radii = [str(e["radius"]) for e in self.episodes
+                 if e.get("suite") == suite and e.get("radius")]
+        return track_of(self.config, self.manifest, suite, ids, radii)
 
     @property
     def error_episodes(self) -> int:

@@ -16,6 +16,12 @@ Proposals on the episode map go from light grey (the first) to dark grey (the la
 order so later ones lie on top; a successful final path is black and thicker. On a turn's map
 the proposal is dark grey with its colliding segments overdrawn in orange, the contact points
 of the collision hint as orange rings, and waypoints outside the workspace as magenta squares.
+
+For a disc robot of radius r (issue 31) only, the base map also has each obstacle's clearance
+band (the obstacle grown by r, `inflation.grow`) in light red under the obstacles, and the last
+proposal on a map is drawn once more under the paths as the area the disc sweeps: a polyline of
+stroke width 2r in problem units with round caps and joins, which is exactly the path's
+Minkowski sum with the disc. A point robot's maps are byte for byte what they were.
 """
 
 from __future__ import annotations
@@ -182,6 +188,11 @@ def _base_defs(problem: Problem) -> Markup:
              f'<polygon class="init" points="{_points(problem.init.vertices)}"/>',
              f'<polygon class="goal" points="{_points(problem.goal.vertices)}"/>']
     size = f.scaled(27)
+    if problem.radius:
+        from benchmark.inflation import grow
+
+        parts += [f'<polygon class="band" points="{_points(grow(o, problem.radius).vertices)}"/>'
+                  for o in problem.obstacles]
     for obstacle in problem.obstacles:
         parts.append(f'<polygon class="obs" points="{_points(obstacle.vertices)}"/>')
     for i, obstacle in enumerate(problem.obstacles, start=1):
@@ -226,6 +237,9 @@ def map_svg(problem: Problem, *, proposals: Sequence[Sequence[Point] | None] = (
     f = frame(problem)
     drawn = [p for p in proposals if p]
     body = [f'<use href="#{BASE_ID}"/>']
+    if problem.radius and drawn:  # the disc swept along the last proposal, under every path
+        body.append(f'<polyline class="swept" stroke-width="{coord(2 * problem.radius)}" '
+                    f'points="{_points(drawn[-1])}"/>')
     if oracle:
         body.append(f'<polyline class="oracle" points="{_points(oracle)}"/>')
     n = len(proposals)

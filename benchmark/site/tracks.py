@@ -44,10 +44,14 @@ LABELS = {"trials": "trials", "max_feedback": "feedback cap", "workspace_check":
           "free_space_slices": "free-space slices", "protocol": "protocol",
           "answer_format": "answers", "structured_dialect": "structured dialect",
           "temperature": "temperature", "max_tokens": "max tokens",
-          "benchmark_version": "benchmark_version", "problems": "problems"}
+          "benchmark_version": "benchmark_version", "problems": "problems",
+          "radius": "robot radius"}
+# A disc robot's track (issue 31) also carries the radii of its problems, as "0.1,0.25,...":
+# only then, so a point robot's track, its key and its pages are what they were.
+DISC_FIELDS = ("radius",)
 # The settings a reference row must share with a track to be shown in it.
 REFERENCE_KEYS = ("suite", "problems", "trials", "max_feedback", "workspace_check",
-                  "benchmark_version")
+                  "benchmark_version", "radius")
 BASELINE_MODEL_IDS = frozenset({"baseline-straight", "baseline-greedy", "baseline-oracle",
                                 "baseline-random"})
 STANDARD: dict[str, Any] = {"workspace_check": True, "free_space_slices": 3, "protocol": "paper",
@@ -103,12 +107,35 @@ def standard_track(suite: str, problems: str | None = None) -> Track:
     trials, cap = SUITE_DEFAULTS.get(suite, (1, 5))
     values = {"problems": shipped_problems_key(suite) or problems, "trials": trials,
               "max_feedback": cap, **STANDARD, "benchmark_version": BENCHMARK_VERSION}
-    return Track(suite, tuple((k, values[k]) for k in FIELDS))
+    radius = shipped_radii(suite)
+    return Track(suite, tuple((k, values[k]) for k in FIELDS) + _radius_setting(radius))
+
+
+def radii_text(radii: Sequence[str]) -> str:
+    """Distinct non-zero radii (decimal strings), ascending by value, joined by commas."""
+    from fractions import Fraction
+
+    return ",".join(sorted({r for r in radii if r and Fraction(r)}, key=Fraction))
+
+
+def shipped_radii(suite: str) -> str:
+    """The radii of a shipped suite's problems ("" for a point robot's or an unknown suite)."""
+    from benchmark.geometry.numbers import format_decimal
+    from benchmark.problems.suites import load_suite
+
+    if suite not in SUITES:
+        return ""
+    return radii_text([format_decimal(p.radius) for p in load_suite(suite)])
+
+
+def _radius_setting(radius: str) -> tuple[tuple[str, Any], ...]:
+    return (("radius", radius),) if radius else ()
 
 
 def track_of(config: Mapping[str, Any], manifest: Mapping[str, Any], suite: str,
-             problem_ids: Sequence[str] = ()) -> Track:
-    """The track of a run's episodes of `suite` (`problem_ids`: the problems they ran)."""
+             problem_ids: Sequence[str] = (), radii: Sequence[str] = ()) -> Track:
+    """The track of a run's episodes of `suite` (`problem_ids`: the problems they ran;
+    `radii`: their robots' radii, for a disc robot)."""
     defaults = SUITE_DEFAULTS.get(suite, (1, 5))
     trials = config.get("trials")
     cap = config.get("max_feedback")
@@ -125,7 +152,7 @@ def track_of(config: Mapping[str, Any], manifest: Mapping[str, Any], suite: str,
         "max_tokens": config.get("max_tokens"),
         "benchmark_version": str(manifest.get("benchmark_version")),
     }
-    return Track(suite, tuple((k, values[k]) for k in FIELDS))
+    return Track(suite, tuple((k, values[k]) for k in FIELDS) + _radius_setting(radii_text(radii)))
 
 
 def _shown(name: str, value: Any) -> str:
@@ -133,6 +160,8 @@ def _shown(name: str, value: Any) -> str:
         return "on" if value else "off"
     if name == "problems":
         return "other problems (part of the suite, or other versions of its files)"
+    if name == "radius":
+        return value or "0 (a point)"
     if value is None:
         return "provider default"
     return str(value)
@@ -140,7 +169,7 @@ def _shown(name: str, value: Any) -> str:
 
 def _changed(track: Track, standard: Track) -> list[str]:
     """The settings (in FIELDS order) whose value differs from the standard track's."""
-    return [name for name in FIELDS if track.get(name) != standard.get(name)]
+    return [name for name in FIELDS + DISC_FIELDS if track.get(name) != standard.get(name)]
 
 
 def differences(track: Track, standard: Track) -> list[str]:
