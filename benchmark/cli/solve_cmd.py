@@ -6,7 +6,7 @@ from fractions import Fraction
 
 import click
 
-from benchmark.cli.options import json_option
+from benchmark.cli.options import json_option, radius_option
 from benchmark.errors import BadInputError
 from benchmark.geometry.numbers import format_exact
 from benchmark.problems.io import dumps_compact
@@ -18,7 +18,8 @@ from benchmark.problems.suites import resolve_problem
 @json_option
 @click.option("--path-only", is_flag=True,
               help="Print only the path, as the JSON that `check --path` takes.")
-def solve(problem: str, as_json: bool, path_only: bool) -> None:
+@radius_option
+def solve(problem: str, as_json: bool, path_only: bool, radius: Fraction | None) -> None:
     """Solve a problem with the oracle planner (visibility graph, small clearance).
 
     The path is valid under hintbench's closed semantics with the workspace checked, and is
@@ -30,10 +31,15 @@ def solve(problem: str, as_json: bool, path_only: bool) -> None:
       hintbench solve maze                  # -> maze: 5 segments
       hintbench solve maze --path-only      # -> [[
       hintbench solve maze --json
+      hintbench solve maze --radius 0.25    # -> maze: 13 segments
     """
+    from dataclasses import replace
+
     from benchmark.planner import solve as plan
 
     p = resolve_problem(problem)
+    if radius is not None:
+        p = replace(p, radius=radius)
     sol = plan(p)
     data = {
         "problem": p.id,
@@ -44,6 +50,8 @@ def solve(problem: str, as_json: bool, path_only: bool) -> None:
         "fewest_path": [list(w) for w in sol.fewest_path],
         "clearance": format_exact(Fraction(sol.clearance)),
     }
+    if p.radius:  # a disc robot's only: a point robot's output is unchanged
+        data["radius"] = format_exact(p.radius)
     if as_json and path_only:
         raise BadInputError("--json and --path-only exclude each other")
     if as_json:
@@ -53,8 +61,11 @@ def solve(problem: str, as_json: bool, path_only: bool) -> None:
     if path_only:
         click.echo(path_json)
         return
+    robot = f"a disc robot of radius {data['radius']}, " if p.radius else ""
     click.echo(f"{p.id}: {sol.n_segments} segments, length {data['length']} "
-               f"(clearance {data['clearance']}; fewest segments found: {sol.fewest_segments})")
+               f"({robot}clearance {data['clearance']}; fewest segments found: "
+               f"{sol.fewest_segments})")
     click.echo(f"  path: {path_json}")
-    click.echo(f"  check it: hintbench check {p.id} --path \"$(hintbench solve {p.id} "
-               "--path-only)\"")
+    extra = f" --radius {data['radius']}" if radius is not None and p.radius else ""
+    click.echo(f"  check it: hintbench check {p.id} --path \"$(hintbench solve {p.id}{extra} "
+               f"--path-only)\"{extra}")
