@@ -114,3 +114,34 @@ def test_the_shipped_disc_runs_verify(run, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["verify", str(folder)])
     assert exc.value.code == 0, capsys.readouterr().err
+
+
+# --- fine-tuning data for a disc robot -------------------------------------------------------
+
+def test_finetune_data_for_a_disc_robot_states_the_radius_and_answers_validly():
+    import json
+
+    from benchmark.finetune.dataset import build_dataset
+    from benchmark.geometry.numbers import loads_exact
+    from benchmark.problems.io import problem_from_dict
+    from benchmark.prompts.answer_formats import parse_answer
+
+    files = build_dataset(10, 3, robot="disc", val_fraction="0")
+    manifest = json.loads(files["dataset.json"])
+    assert manifest["name"] == "ft-10-seed3-disc"
+    lines = [json.loads(line) for line in files["train.jsonl"].decode().splitlines()]
+    for row, line in zip(manifest["examples"], lines, strict=True):
+        problem = problem_from_dict(loads_exact(files[row["problem"]].decode()), row["problem"])
+        assert problem.radius in (F("0.1"), F("0.25"), F("0.5"), F(1))
+        user, assistant = line["messages"][0]["content"], line["messages"][1]["content"]
+        assert user == render_initial(problem, workspace=True, image=False)
+        path = parse_answer(assistant, "text")
+        assert check_path(problem, path).valid and check_path(problem, path, engine="z3").valid
+
+
+def test_finetune_data_refuses_a_disc_robot_with_varied_endpoints():
+    from benchmark.errors import BadInputError
+    from benchmark.finetune.dataset import build_dataset
+
+    with pytest.raises(BadInputError, match="--robot disc"):
+        build_dataset(10, 0, robot="disc", endpoints="varied")

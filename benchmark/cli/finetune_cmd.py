@@ -33,13 +33,16 @@ import click
 @click.option("--endpoints", type=click.Choice(["fixed", "varied"]), default="fixed",
               show_default=True, help="fixed: start [0, 2]^2 and goal [18, 20]^2, as the random "
               "suite; varied: a start and a goal square drawn per problem.")
+@click.option("--robot", type=click.Choice(["point", "disc"]), default="point",
+              show_default=True, help="point: the paper's point robot; disc: problems for a disc "
+              "robot, each with a radius from 0.1, 0.25, 0.5, 1 (the random-r suite's rule).")
 @click.option("--protocol", type=click.Choice(["paper", "chat"]), default="paper",
               show_default=True, help="The run protocol the feedback examples copy: paper sends "
               "each feedback prompt alone, chat the whole history (wrong proposals weight 0).")
 @click.option("--force", is_flag=True, help="Replace the dataset files in a non-empty --out.")
 @click.option("--quiet", is_flag=True, help="Print only the final line.")
 def finetune_data(count, seed, out, style, val_fraction, hints, name, feedback_turns,  # type: ignore[no-untyped-def]
-                  endpoints, protocol, force, quiet):
+                  endpoints, robot, protocol, force, quiet):
     """Write a fine-tuning dataset: random problems solved by the oracle planner.
 
     Each JSONL line holds only `messages`: the benchmark's exact initial prompt (protocol
@@ -68,7 +71,7 @@ def finetune_data(count, seed, out, style, val_fraction, hints, name, feedback_t
 
     files = build_dataset(count, seed, style=style, val_fraction=val_fraction, hints=hints,
                           name=name, progress=progress, feedback_turns=feedback_turns,
-                          endpoints=endpoints, protocol=protocol)
+                          endpoints=endpoints, protocol=protocol, robot=robot)
     write_dataset(files, target, force=force)
     manifest = read_json(target / MANIFEST)
     split = manifest["split"]

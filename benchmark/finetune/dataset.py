@@ -91,6 +91,10 @@ PROBLEMS_DIR = "problems"
 SEED_PREFIX = "hintbench-finetune"
 VARIED_SEED_PREFIX = "hintbench-finetune-varied"  # its own tag: never a fixed stream's seed
 ENDPOINTS = ("fixed", "varied")
+# `--robot disc` (issue 31): problems of `generator.generate_disc` (each with a radius drawn
+# from 0.1, 0.25, 0.5, 1, the random-r suite's rule) on streams of their own tag.
+ROBOTS = ("point", "disc")
+DISC_SEED_PREFIX = "hintbench-finetune-disc"
 
 
 def obstacles_for(index: int) -> int:
@@ -107,6 +111,12 @@ def derived_seed(seed: int, obstacles: int) -> int:
 def varied_seed(seed: int, obstacles: int) -> int:
     """As `derived_seed`, for the `--endpoints varied` streams (tag `VARIED_SEED_PREFIX`)."""
     digest = hashlib.sha256(f"{VARIED_SEED_PREFIX}:{seed}:{obstacles}".encode()).digest()
+    return int.from_bytes(digest[:8], "big")
+
+
+def disc_seed(seed: int, obstacles: int) -> int:
+    """As `derived_seed`, for the `--robot disc` streams (tag `DISC_SEED_PREFIX`)."""
+    digest = hashlib.sha256(f"{DISC_SEED_PREFIX}:{seed}:{obstacles}".encode()).digest()
     return int.from_bytes(digest[:8], "big")
 
 
@@ -184,13 +194,15 @@ class Example:
     feedback: tuple[list[dict[str, Any]], ...] = ()  # their messages, one list per line
 
 
-def _problem_id(seed: int, k: int, stream_index: int, width: int, endpoints: str) -> str:
-    middle = "varied-" if endpoints == "varied" else ""
+def _problem_id(seed: int, k: int, stream_index: int, width: int, endpoints: str,
+                disc: bool = False) -> str:
+    middle = ("varied-" if endpoints == "varied" else "") + ("disc-" if disc else "")
     return f"ft-s{seed}-{middle}k{k}-{str(stream_index).rjust(width, '0')}"
 
 
 def _draws(k: int, needed: int, seed_k: int, forbidden: dict[str, str],
-           skipped: list[dict[str, Any]], varied: bool = False) -> list[tuple[Problem, Answer]]:
+           skipped: list[dict[str, Any]], varied: bool = False,
+           disc: bool = False) -> list[tuple[Problem, Answer]]:
     """The first `needed` acceptable draws of stream seed_k (skips appended to `skipped`)."""
     accepted: list[tuple[Problem, Answer]] = []
     seen = dict(forbidden)
@@ -201,7 +213,8 @@ def _draws(k: int, needed: int, seed_k: int, forbidden: dict[str, str],
         if position >= len(problems):
             if length - needed > MAX_SKIPS_PER_K:
                 raise RuntimeError(f"K={k}: more than {MAX_SKIPS_PER_K} skipped draws")
-            make = generator.generate_varied if varied else generator.generate
+            make = (generator.generate_disc if disc else generator.generate_varied if varied
+                    else generator.generate)
             problems = make(k, length, seed_k)  # a prefix of any longer run
         p = problems[position]
         position += 1
@@ -281,6 +294,8 @@ def default_name(count: int, seed: int, style: str, preset: str,
     options = options or {}
     if options.get("endpoints") == "varied":
         name += "-varied"
+    if options.get("robot") == "disc":
+        name += "-disc"
     if options.get("feedback_turns"):
         name += f"-fb{options['feedback_turns']}"
     if options.get("protocol"):
@@ -290,7 +305,8 @@ def default_name(count: int, seed: int, style: str, preset: str,
     return name
 
 
-def _check_options(feedback_turns: int, endpoints: str, protocol: str) -> dict[str, Any]:
+def _check_options(feedback_turns: int, endpoints: str, protocol: str,
+                   robot: str = "point") -> dict[str, Any]:
     """The recipe options that differ from their defaults (what the manifest records)."""
     if isinstance(feedback_turns, bool) or not isinstance(feedback_turns, int) or not (
             0 <= feedback_turns <= MAX_FEEDBACK_TURNS):
@@ -300,6 +316,11 @@ def _check_options(feedback_turns: int, endpoints: str, protocol: str) -> dict[s
         raise BadInputError(f"--endpoints must be one of {', '.join(ENDPOINTS)}, got {endpoints!r}")
     if protocol not in PROTOCOLS:
         raise BadInputError(f"--protocol must be one of {', '.join(PROTOCOLS)}, got {protocol!r}")
+    if robot not in ROBOTS:
+        raise BadInputError(f"--robot must be one of {', '.join(ROBOTS)}, got {robot!r}")
+    if robot == "disc" and endpoints != "fixed":
+        raise BadInputError("--robot disc draws the random-r suite's problems, whose start and "
+                            "goal are fixed: leave --endpoints out")
     if protocol != "paper" and not feedback_turns:
         raise BadInputError("--protocol shapes only the feedback examples: give --feedback-turns "
                             "N as well, or leave --protocol out")
@@ -310,13 +331,16 @@ def _check_options(feedback_turns: int, endpoints: str, protocol: str) -> dict[s
         options["endpoints"] = endpoints
     if protocol != "paper":
         options["protocol"] = protocol
+    if robot != "point":
+        options["robot"] = robot
     return options
 
 
 def build_dataset(count: int, seed: int, *, style: str = "path-only",
                   val_fraction: Decimal | str = "0.1", hints: str = "text", name: str | None = None,
                   progress: Callable[[int, int], None] | None = None, feedback_turns: int = 0,
-                  endpoints: str = "fixed", protocol: str = "paper") -> dict[str, bytes]:
+                  endpoints: str = "fixed", protocol: str = "paper",
+                  robot: str = "point") -> dict[str, bytes]:
     """Every file of the dataset, `{relative posix path: bytes}` (dataset.json included)."""
 
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 10_000:
@@ -325,7 +349,7 @@ def build_dataset(count: int, seed: int, *, style: str = "path-only",
         raise BadInputError(f"--seed must be an integer in [0, 2**64), got {seed!r}")
     if style not in STYLES:
         raise BadInputError(f"--style must be one of {', '.join(STYLES)}, got {style!r}")
-    options = _check_options(feedback_turns, endpoints, protocol)
+    options = _check_options(feedback_turns, endpoints, protocol, robot)
     try:
         fraction = Decimal(str(val_fraction))
     except ArithmeticError:
@@ -338,7 +362,8 @@ def build_dataset(count: int, seed: int, *, style: str = "path-only",
         raise BadInputError(f"--val-fraction {val_fraction} leaves no training example")
     name = name or default_name(count, seed, style, preset, options)
     varied = endpoints == "varied"
-    stream_seed = varied_seed if varied else derived_seed
+    disc = robot == "disc"
+    stream_seed = disc_seed if disc else varied_seed if varied else derived_seed
 
     # Problems and answers, per obstacle count, then in example order.
     sizes = {k: sum(1 for i in range(count) if obstacles_for(i) == k) for k in OBSTACLE_COUNTS}
@@ -347,7 +372,7 @@ def build_dataset(count: int, seed: int, *, style: str = "path-only",
     per_k: dict[int, list[tuple[Problem, Answer]]] = {}
     for k in OBSTACLE_COUNTS:
         # Problems with different obstacle counts never share a geometry hash.
-        per_k[k] = (_draws(k, sizes[k], stream_seed(seed, k), forbidden, skipped, varied)
+        per_k[k] = (_draws(k, sizes[k], stream_seed(seed, k), forbidden, skipped, varied, disc)
                     if sizes[k] else [])
     width = max([2] + [len(str(p.source["index"])) for k in per_k for p, _ in per_k[k]])
     examples: list[Example] = []
@@ -357,8 +382,10 @@ def build_dataset(count: int, seed: int, *, style: str = "path-only",
         raw, answer = per_k[k][taken[k]]
         taken[k] += 1
         stream_index = raw.source["index"]
-        pid = _problem_id(seed, k, stream_index, width, endpoints)
+        pid = _problem_id(seed, k, stream_index, width, endpoints, disc)
         label = ", varied endpoints" if varied else ""
+        if disc:
+            label += f", disc robot r = {format_decimal(raw.radius)}"
         problem = replace(
             raw, id=pid, suite="finetune",
             name=f"Fine-tuning {k} obstacle{'s' if k > 1 else ''} #{stream_index} "
