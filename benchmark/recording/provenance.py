@@ -57,7 +57,8 @@ def describe_training(where: Path, weights: dict[str, Any] | None) -> dict[str, 
     export_path = folder / EXPORT_FILE
     if export_path.is_file():
         export, export_sha = _read(export_path, "export manifest")
-        output = export.get("output") if isinstance(export.get("output"), dict) else {}
+        raw_output = export.get("output")
+        output: dict[str, Any] = raw_output if isinstance(raw_output, dict) else {}
         served = output.get("sha256")
         exported = _sha(export, "adapter")
         if exported is not None and exported != _sha(training, "adapter"):
@@ -92,8 +93,9 @@ def check_dataset(training: dict[str, Any] | None, fine_tuned_on: dict[str, str]
     "fine-tuned on" badge and its training box would contradict each other."""
     if training is None or fine_tuned_on is None:
         return
-    reference = (training["manifest"].get("dataset") or {}).get("reference")
-    trained = reference.get("sha256") if isinstance(reference, dict) else None
+    raw = (training["manifest"].get("dataset") or {}).get("reference")
+    reference: dict[str, Any] = raw if isinstance(raw, dict) else {}
+    trained = reference.get("sha256")
     if trained is not None and trained != fine_tuned_on.get("sha256"):
         raise BadInputError(f"--fine-tuned-on {fine_tuned_on.get('dataset')} is not the dataset "
                             f"the training manifest names ({reference.get('dataset')}): give "

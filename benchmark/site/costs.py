@@ -127,7 +127,8 @@ def token_totals(run: SiteRun) -> tuple[int | None, int | None, bool]:
     prompt, completion = tokens.get("prompt"), tokens.get("completion")
     reporting, n = tokens.get("episodes_reporting"), overall.get("n")
     # `episodes_reporting` counts error episodes too (runs.metrics.aggregate); `n` does not.
-    errors = overall.get("errors") if isinstance(overall.get("errors"), int) else 0
+    raw_errors = overall.get("errors")
+    errors: int = raw_errors if isinstance(raw_errors, int) else 0
     partial = isinstance(reporting, int) and isinstance(n, int) and reporting < n + errors
     return (prompt if isinstance(prompt, int) else None,
             completion if isinstance(completion, int) else None, partial)
