@@ -30,14 +30,28 @@ from benchmark.problems.model import ZERO, Problem
 GRID = 1000  # the planner's node grid: vertices are multiples of 1 / GRID
 FIRST_MARGIN = 0.002  # two grid steps beyond r: survives the rounding that follows
 MAX_MARGIN = 0.1
-BEVEL_STEP = math.pi / 6  # 30 degrees between a corner's tangent lines
+BEVEL_STEP = math.pi / 6  # 30 degrees between a corner's tangent lines (at most)
+_COS_STEP = math.sqrt(3) / 2  # cos 30°, from sqrt alone (correctly rounded everywhere)
 
 HalfPlane = tuple[float, float, float]  # (nx, ny, c): nx x + ny y <= c
 
 
 def _unit(x: float, y: float) -> tuple[float, float]:
-    norm = math.hypot(x, y)
+    # IEEE basic operations and sqrt only (each correctly rounded), never hypot, atan2, sin or
+    # cos, whose results the C library may round differently on another machine: the grown
+    # polygons, hence the oracle's paths and the shipped suites, are the same everywhere.
+    norm = math.sqrt(x * x + y * y)
     return x / norm, y / norm
+
+
+def spread(u: tuple[float, float], v: tuple[float, float]) -> list[tuple[float, float]]:
+    """Unit directions strictly between unit vectors u and v (a convex turn, less than 180°),
+    by repeated bisection until neighbours are at most BEVEL_STEP apart: evenly spaced in angle,
+    from u's side to v's, computed with basic operations and sqrt only."""
+    if u[0] * v[0] + u[1] * v[1] >= _COS_STEP:
+        return []
+    mid = _unit(u[0] + v[0], u[1] + v[1])
+    return [*spread(u, mid), mid, *spread(mid, v)]
 
 
 def _grown_halfplanes(polygon: Polygon, offset: float) -> list[HalfPlane]:
@@ -53,16 +67,10 @@ def _grown_halfplanes(polygon: Polygon, offset: float) -> list[HalfPlane]:
         (ax, ay) = vs[i]
         nx, ny = normals[i]
         out.append((nx, ny, nx * ax + ny * ay + offset))
-        # Bevels at vertex i, tangent to the disc at directions spread evenly between the
-        # normals of the edges before and after it, at most BEVEL_STEP apart: two tangents
+        # Bevels at vertex i, tangent to the disc at directions spread between the normals of
+        # the edges before and after it, at most BEVEL_STEP apart (`spread`): two tangents
         # that far apart meet at r / cos(BEVEL_STEP / 2) from the vertex (3.5% beyond r).
-        px, py = normals[i - 1]
-        turn = math.atan2(px * ny - py * nx, px * nx + py * ny)  # in (0, pi) for a convex turn
-        pieces = max(1, math.ceil(turn / BEVEL_STEP))
-        for j in range(1, pieces):
-            angle = turn * j / pieces
-            ux = px * math.cos(angle) - py * math.sin(angle)
-            uy = px * math.sin(angle) + py * math.cos(angle)
+        for ux, uy in spread(normals[i - 1], normals[i]):
             out.append((ux, uy, ux * ax + uy * ay + offset))
     return out
 

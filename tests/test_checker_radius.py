@@ -398,3 +398,12 @@ def test_batch_radius_gives_the_single_check_json(capsys, tmp_path):
                            "--json")
     assert json.loads(out) == json.loads(single)
     assert json.loads(out)["radius"] == "0.5"
+
+
+@pytest.mark.parametrize("bad, message", [(0.25, "exact number"), (True, "exact number"),
+                                          ("0.25", "exact number"), (F(1, 3), "terminating"),
+                                          (F(-1, 4), ">= 0")])
+def test_a_bad_override_radius_is_bad_input_not_a_traceback(bad, message):
+    for engine in ENGINES:
+        with pytest.raises(BadInputError, match=message):
+            check_path(SQUARE, make_path((1, 1)), radius=bad, engine=engine)

@@ -77,10 +77,10 @@ def test_the_disc_example_is_valid_at_its_stated_radius():
 
 def test_a_near_miss_says_how_close_and_where():
     hints, text = feedback(EASY_DISC, EASY_PATH)
-    assert ("Collision: segment 3 from (3.5, 1.5) to (4.5, 4.5) passes 0.6325 from obstacle 2, "
+    assert ("Collision: segment 3 from (3.5, 1.5) to (4.5, 4.5) passes 0.6324 from obstacle 2, "
             "closest at (3.6, 1.8); the robot needs more than 1.") in text
     hit = hints_to_json(hints)["collision"]["segments"][2]["hits"][1]
-    assert hit == {"obstacle": 2, "contact": ["3.6", "1.8"], "clearance": "0.6325"}
+    assert hit == {"obstacle": 2, "contact": ["3.6", "1.8"], "clearance": "0.6324"}
 
 
 def test_a_crossing_says_it_runs_into_the_obstacle():
@@ -131,9 +131,11 @@ def test_a_disc_image_draws_band_and_swept_area_and_a_point_image_keeps_its_pale
 @pytest.mark.parametrize("clearance_sq, radius, expected", [
     (F(1, 4), F(1), "0.5"),
     (F(1, 16), F(1, 4), "0.25"),  # an exact touch prints the radius itself
-    (F(624, 10000), F(1, 4), "0.2498"),
-    (F(62499, 10**6), F(1, 4), "0.249998"),  # 4 places would print 0.25
-    (F(2), F(1), "1.4142"),
+    (F(624, 10000), F(1, 4), "0.2497"),  # sqrt = 0.24979..., rounded down
+    (F(62499, 10**6), F(1, 4), "0.2499"),  # sqrt = 0.2499979...: never printed as 0.25
+    (F(1, 2), F(1), "0.7071"),
+    (F("0.12349") ** 2, F("0.12349"), "0.12349"),  # a touch at a 5-decimal radius
+    (F(1, 10**10), F(1), "0.00001"),  # more places while 4 would show 0
 ])
 def test_disc_clearance_never_prints_the_radius_for_a_near_miss(clearance_sq, radius, expected):
     assert disc_clearance(clearance_sq, radius) == F(expected)
@@ -144,13 +146,24 @@ def test_disc_clearance_never_prints_the_radius_for_a_near_miss(clearance_sq, ra
 @given(problems(max_obstacles=4), st.sampled_from([F("0.1"), F("0.25"), F("0.5"), F(1)]),
        st.integers(1, 4))
 def test_every_free_space_point_fits_the_whole_disc(problem, radius, slices):
+    from benchmark.errors import PlannerError
+    from benchmark.inflation import point_robot_problem
+
     disc = replace(problem, radius=radius)
     hint = free_space_hint(disc, slices)
+    # The hint's points are the grown problem's free points, unfiltered: the exact check the
+    # hint applies afterwards must remove none of them (the grown polygons are sound).
+    try:
+        grown = free_space_hint(point_robot_problem(disc, workspace_check=True), slices)
+    except PlannerError:  # the disc fits nowhere: no point on any slice
+        assert all(not line.points for line in hint.lines)
+        return
+    assert hint == grown
     for line in hint.lines:
         for p in line.points:
-            verdict = check_path(disc, (p,))
+            verdict = check_path(disc, (p,))  # the whole disc fits here
             assert not verdict.collisions and not verdict.outside_workspace, (p, radius)
-    # A point of the disc hint is a point of the point robot's hint's free stretches too:
-    # never more free space than the point robot has.
+            point = check_path(problem, (p,))  # so the point fits too: never more free space
+            assert not point.collisions and not point.outside_workspace, p
     point_lines = free_space_hint(problem, slices).lines
     assert [line.value for line in hint.lines] == [line.value for line in point_lines]

@@ -146,8 +146,11 @@ def test_every_oracle_path_passes_the_exact_radius_check(problem, radius):
     disc = replace(problem, radius=radius)
     try:
         solution = solve(disc)
-    except PlannerError:
-        return  # the planner never claims a path exists; a found one must be valid
+    except PlannerError as exc:
+        # The planner never claims a path exists; but a path it found that fails the exact
+        # radius check is reported as an internal error, which must never happen.
+        assert "internal error" not in str(exc), exc
+        return
     assert check_path(disc, solution.path).valid
     assert check_path(disc, solution.fewest_path).valid
     assert check_path(disc, solution.path, engine="z3").valid

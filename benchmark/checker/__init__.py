@@ -72,10 +72,8 @@ def check_parsed_path(
             raise BadInputError(f"the z3 engine checks at most {MAX_Z3_PAIRS:,} segment-obstacle "
                                 f"pairs and this path has {pairs:,}; use --engine exact (the "
                                 "same verdicts, much faster)")
-    r = problem.radius if radius is None else radius
+    r = problem.radius if radius is None else _checked_radius(radius)
     if r:
-        if r < 0:
-            raise BadInputError(f"a robot radius is >= 0 (got {r})")
         facts = _radius_path_facts(engine)(problem, path, workspace_check, r)
     else:
         facts = _path_facts(engine)(problem, path, workspace_check)
@@ -100,6 +98,22 @@ def _path_facts(engine: str) -> PathFactsOf:
         raise BadInputError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
     _FACTS[engine] = path_facts
     return path_facts
+
+
+def _checked_radius(radius: object) -> Fraction:
+    """An override radius must be exact (Fraction or int, never a float), >= 0 and a
+    terminating decimal, as a problem file's must."""
+    from benchmark.geometry.numbers import is_terminating
+
+    if isinstance(radius, bool) or not isinstance(radius, Fraction | int):
+        raise BadInputError(f"a robot radius must be an exact number (Fraction or int), not "
+                            f"{type(radius).__name__}; read it with problems.io.radius_of")
+    value = Fraction(radius)
+    if value < 0:
+        raise BadInputError(f"a robot radius is >= 0 (got {value})")
+    if not is_terminating(value):
+        raise BadInputError(f"a robot radius is a terminating decimal (got {value})")
+    return value
 
 
 RadiusPathFactsOf = Callable[[Problem, Sequence[Point], bool, Fraction], PathFacts]

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any
 
-from benchmark.geometry.numbers import format_exact, sqrt_rounded
+from benchmark.geometry.numbers import format_exact, sqrt_floor, sqrt_rounded
 from benchmark.geometry.polygon import Point
 
 
@@ -120,6 +120,19 @@ CLEARANCE_PLACES = 4
 def clearance_text(clearance_sq: Fraction) -> str:
     """The clearance sqrt(clearance_sq) rounded half-even to 4 places, as a decimal string."""
     return format_exact(sqrt_rounded(clearance_sq, CLEARANCE_PLACES))
+
+
+def clearance_shown(clearance_sq: Fraction, radius: Fraction) -> Fraction:
+    """A hit's clearance as words show it beside "the robot needs more than r": r itself for an
+    exact touch; otherwise (the clearance is below r) rounded *down* to 4 places, or to more,
+    up to 8, while that shows 0, so the printed figure is never r or above it for a miss."""
+    if clearance_sq == radius * radius:
+        return radius
+    for places in range(4, 9):
+        shown = sqrt_floor(clearance_sq, places)
+        if shown:
+            return shown
+    return shown
 
 
 def segments_of(path: Sequence[Point]) -> list[tuple[Point, Point]]:

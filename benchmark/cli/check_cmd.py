@@ -10,7 +10,7 @@ from typing import BinaryIO
 import click
 
 from benchmark.checker import check_path, parse_path
-from benchmark.checker.verdict import Hit, Verdict, clearance_text
+from benchmark.checker.verdict import Hit, Verdict, clearance_shown
 from benchmark.cli.options import engine_option, json_option, no_workspace_option, radius_option
 from benchmark.errors import BadInputError
 from benchmark.geometry.numbers import format_exact
@@ -28,7 +28,8 @@ def _print_verdict(problem_id: str, verdict: Verdict) -> None:
     for c in verdict.collisions:
         if verdict.radius:
             for h in c.hits:
-                click.echo(f"  segment {c.segment + 1} passes {_clearance(h)} from obstacle "
+                click.echo(f"  segment {c.segment + 1} passes {_clearance(h, verdict.radius)} "
+                           f"from obstacle "
                            f"{h.obstacle + 1}; the robot needs more than "
                            f"{format_exact(verdict.radius)}")
             continue
@@ -46,15 +47,15 @@ def _print_verdict(problem_id: str, verdict: Verdict) -> None:
     click.echo("  (numbers above count from 1; --json gives 0-based indices)")
 
 
-def _clearance(hit: Hit) -> str:
-    """A hit's clearance in words: the rounded distance and the closest pair."""
+def _clearance(hit: Hit, radius: Fraction) -> str:
+    """A hit's clearance in words: the distance (`clearance_shown`) and the closest pair."""
     if hit.clearance_sq is None:  # the z3 engine decides without measuring
         return "within the radius"
     near = ""
     if hit.nearest is not None:
         near = (f" (at ({format_exact(hit.witness[0])}, {format_exact(hit.witness[1])}), "
                 f"nearest ({format_exact(hit.nearest[0])}, {format_exact(hit.nearest[1])}))")
-    return f"{clearance_text(hit.clearance_sq)}{near}"
+    return f"{format_exact(clearance_shown(hit.clearance_sq, radius))}{near}"
 
 
 def _open_batch(paths_file: str) -> BinaryIO:

@@ -340,3 +340,12 @@ def sqrt_rounded(value: Fraction, decimals: int) -> Fraction:
     if scaled_sq > half_sq or (scaled_sq == half_sq and m % 2 == 1):
         m += 1
     return Fraction(m, scale)
+
+
+def sqrt_floor(value: Fraction, decimals: int) -> Fraction:
+    """sqrt(value) rounded down to `decimals` places, exactly, for value >= 0."""
+    if value < 0:
+        raise ValueError("sqrt_floor takes a value >= 0")
+    scale = 10**decimals
+    scaled_sq = value * scale * scale
+    return Fraction(math.isqrt(scaled_sq.numerator // scaled_sq.denominator), scale)

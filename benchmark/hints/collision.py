@@ -16,8 +16,8 @@ from dataclasses import dataclass, replace
 from fractions import Fraction
 
 from benchmark.checker.clearance import pair_clearance
-from benchmark.checker.verdict import Verdict
-from benchmark.geometry.numbers import round_half_even, sqrt_rounded
+from benchmark.checker.verdict import Verdict, clearance_shown
+from benchmark.geometry.numbers import round_half_even
 from benchmark.geometry.polygon import (
     Point,
     Polygon,
@@ -117,14 +117,9 @@ _HALF_UNIT = Fraction(1, 2 * 10**MAX_DECIMALS)
 
 
 def disc_clearance(clearance_sq: Fraction, radius: Fraction) -> Fraction:
-    """The clearance sqrt(clearance_sq) rounded to 4 places, or to more (up to 8) when 4 would
-    print the radius itself for a clearance that is not exactly it ("passes 0.25 ... needs more
-    than 0.25" is said only of an exact touch)."""
-    for places in range(4, 9):
-        rounded = sqrt_rounded(clearance_sq, places)
-        if rounded != radius or clearance_sq == radius * radius:
-            return rounded
-    return rounded
+    """The clearance as the hint prints it (`verdict.clearance_shown`: r for an exact touch,
+    else rounded down, so "passes c ... needs more than r" always has c below r)."""
+    return clearance_shown(clearance_sq, radius)
 
 
 def collision_hint(problem: Problem, path: tuple[Point, ...], verdict: Verdict) -> CollisionHint:

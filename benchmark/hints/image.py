@@ -94,7 +94,20 @@ _PALETTE_BYTES = bytes(c for rgb in PALETTE for c in rgb)
 BAND, SWEPT = 8, 9
 DISC_PALETTE = PALETTE + ((248, 190, 190), (160, 160, 160))  # clearance band, swept disc
 _DISC_PALETTE_BYTES = bytes(c for rgb in DISC_PALETTE for c in rgb)
-_SWEPT_SIDES = 32
+def _ring(sides: int) -> tuple[tuple[float, float], ...]:
+    """`sides` (4 x a power of two) unit directions, evenly spaced, by bisection alone."""
+    ring = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)]
+    while len(ring) < sides:
+        doubled = []
+        for k, (ux, uy) in enumerate(ring):
+            vx, vy = ring[(k + 1) % len(ring)]
+            norm = math.sqrt((ux + vx) ** 2 + (uy + vy) ** 2)
+            doubled += [(ux, uy), ((ux + vx) / norm, (uy + vy) / norm)]
+        ring = doubled
+    return tuple(ring)
+
+
+_SWEPT_RING = _ring(32)
 # PNG compression: zlib's run-length strategy (Z_RLE) suits flat colour runs; it encodes in about
 # half the time of the default level 6 and a tenth of level 9 (what `optimize=True` picks), for
 # files ~15-25% larger than those, still far below the 12 KB budget (see tools/bench_image.py).
@@ -412,13 +425,12 @@ def _float_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
 
 def _draw_swept(draw: ImageDraw.ImageDraw, view: View, path: Sequence[Point],
                 radius: Fraction) -> None:
-    """The area a disc of `radius` sweeps along the path, in pixel space (floats: IEEE basic
-    operations and correctly rounded sin/cos of the same angles, so the same on every
-    platform)."""
+    """The area a disc of `radius` sweeps along the path, in pixel space (floats, but only IEEE
+    basic operations and sqrt, each correctly rounded, so the same pixels on every platform:
+    the ring's directions come from bisecting the four axis directions, never sin or cos)."""
     scale, x0, y1 = float(view.scale), float(view.x0), float(view.y1)
     r = float(radius) * scale
-    ring = [(r * math.cos(2 * math.pi * k / _SWEPT_SIDES), r * math.sin(2 * math.pi * k / _SWEPT_SIDES))
-            for k in range(_SWEPT_SIDES)]
+    ring = [(r * dx, r * dy) for dx, dy in _SWEPT_RING]
     centres = [((float(x) - x0) * scale, (y1 - float(y)) * scale) for x, y in path]
     pairs = list(zip(centres, centres[1:], strict=False)) or [(centres[0], centres[0])]
     for (ax, ay), (bx, by) in pairs:

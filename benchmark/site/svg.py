@@ -238,8 +238,11 @@ def map_svg(problem: Problem, *, proposals: Sequence[Sequence[Point] | None] = (
     drawn = [p for p in proposals if p]
     body = [f'<use href="#{BASE_ID}"/>']
     if problem.radius and drawn:  # the disc swept along the last proposal, under every path
+        last = drawn[-1]
+        # One waypoint: a zero-length polyline, which round caps draw as the disc itself.
+        points = _points(last) if len(last) > 1 else f"{_pt(last[0])} {_pt(last[0])}"
         body.append(f'<polyline class="swept" stroke-width="{coord(2 * problem.radius)}" '
-                    f'points="{_points(drawn[-1])}"/>')
+                    f'points="{points}"/>')
     if oracle:
         body.append(f'<polyline class="oracle" points="{_points(oracle)}"/>')
     n = len(proposals)
