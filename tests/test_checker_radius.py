@@ -58,7 +58,7 @@ def test_radius_zero_is_the_point_robot_byte_for_byte():
     assert all("clearance" not in h for c in point.to_json()["collisions"] for h in c["hits"])
 
 
-def test_passing_at_exactly_r_is_a_touch_and_collides():
+def test_a_segment_parallel_to_an_edge_at_exactly_r_touches():
     # y = 1.75 runs 0.25 below the obstacle's bottom edge y = 2.
     path = make_path((1, 1), (1, "1.75"), (4, "1.75"), ("4.5", "4.5"))
     for v in verdicts(SQUARE, path, "0.25"):
@@ -67,6 +67,49 @@ def test_passing_at_exactly_r_is_a_touch_and_collides():
         assert v.colliding_pairs() == [] and v.valid
     hit = check_path(SQUARE, path, radius=F("0.25")).collisions[0].hits[0]
     assert hit.clearance_sq == F(1, 16)
+
+
+def test_a_segment_passing_a_vertex_at_exactly_r_touches():
+    # The segment from (3.7, 3.1) to (2.9, 3.7) is perpendicular to (0.3, 0.4) at (3.3, 3.4),
+    # which is exactly 0.5 from the corner (3, 3) (a 3-4-5 triangle); the rest of the square
+    # is farther.
+    path = make_path(("3.7", "3.1"), ("2.9", "3.7"))
+    for v in verdicts(SQUARE, path, "0.5"):
+        assert v.colliding_pairs() == [(0, 0)]
+    for v in verdicts(SQUARE, path, "0.4999"):
+        assert v.colliding_pairs() == []
+    hit = check_path(SQUARE, path, radius=F("0.5")).collisions[0].hits[0]
+    assert hit.clearance_sq == F(1, 4) and hit.nearest == (F(3), F(3))
+    assert hit.witness == (F("3.3"), F("3.4"))
+
+
+def test_a_zero_length_segment_is_the_disc_at_that_point():
+    # A repeated waypoint 0.5 from the corner (2, 2): the zero-length segment touches at r = 0.5.
+    path = make_path(("1.7", "1.6"), ("1.7", "1.6"))
+    for v in verdicts(SQUARE, path, "0.5"):
+        assert v.colliding_pairs() == [(0, 0)]
+    for v in verdicts(SQUARE, path, "0.49"):
+        assert v.colliding_pairs() == []
+
+
+CORRIDOR = make_problem([box(-5, 2, 5, 3), box(-5, 0, 5, "0.9")], init=box(-9, 1, -8, 2),
+                        goal=box(8, 1, 9, 2))
+
+
+def test_a_disc_as_wide_as_the_corridor_touches_both_walls():
+    # The walls leave y in (0.9, 2): a corridor 1.1 wide. A disc of 0.55 along its centre line
+    # touches both walls (no margin at all), one of 0.5499 passes.
+    path = make_path((-8.5, "1.45"), ("8.5", "1.45"))
+    for v in verdicts(CORRIDOR, path, "0.55"):
+        assert not v.valid and v.colliding_pairs() == [(0, 0), (0, 1)]
+    for v in verdicts(CORRIDOR, path, "0.5499"):
+        assert v.valid
+
+
+def test_a_radius_larger_than_the_workspace_allows_puts_every_waypoint_outside():
+    path = make_path(("0.5", "0.5"), ("4.5", "4.5"))
+    for v in verdicts(SQUARE, path, "10.5"):  # the workspace is [-10, 10]^2: 20 wide
+        assert v.outside_workspace == (0, 1) and v.prefix == () and not v.valid
 
 
 def test_corner_clearance_is_the_distance_to_the_vertex():

@@ -165,6 +165,28 @@ def test_both_engines_match_the_reference_on_every_field(case, workspace_check):
         assert_matches_reference(spec, path, verdict, workspace_check)
 
 
+@given(reference_cases(max_obstacles=3, max_vertices=8), st.booleans(),
+       st.sampled_from([Fraction(1, 10), Fraction(1, 4), Fraction(1, 2), Fraction(1),
+                        Fraction(3, 100)]))
+def test_both_engines_match_the_reference_for_a_disc_robot(case, workspace_check, radius):
+    """Issue 31: the radius verdict of both engines, field by field, against the reference's
+    own textbook distances (no shared code, no vertex-candidate shortcut). When the problem has
+    an obstacle, one waypoint is put exactly r to the right of its rightmost vertex (the
+    obstacle lies left of that vertex), so the cases include exact touches."""
+    from engines import ENGINES
+
+    spec, problem, path = case
+    if problem.obstacles:
+        o = len(path) % len(problem.obstacles)
+        vx, vy = max(problem.obstacles[o].vertices)
+        k = len(path) // 2
+        path = (*path[:k], (vx + radius, vy), *path[k + 1:])
+    for engine in ENGINES:
+        verdict = check_path(problem, path, engine=engine, workspace_check=workspace_check,
+                             radius=radius)
+        assert_matches_reference(spec, path, verdict, workspace_check, radius)
+
+
 @given(reference_cases(max_obstacles=2, max_vertices=18), st.booleans())
 def test_the_reference_agrees_on_wide_polygons(case, workspace_check):
     spec, problem, path = case
