@@ -47,6 +47,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from decimal import Decimal
+from fractions import Fraction
 from pathlib import Path
 from random import Random
 from typing import Any
@@ -85,6 +86,82 @@ TARGET_FREE_US = 300.0
 TARGET_SHAPELY_RATIO = 0.5
 TARGET_PAPER_RATIO = 1000.0
 TARGET_PLANNER_MS = 50.0
+TARGET_RADIUS_RATIO = 3.0  # issue 31: the disc robot's check at most 3x the point check
+DISC_RADIUS = Fraction(1, 10)
+
+
+def radius_figures(free: Sequence[Case], hit: Sequence[Case], small: Sequence[Case],
+                   repeats: int) -> dict[str, Any]:
+    """Issue 31: the disc robot's exact check (radius 0.1) beside the point check on the same
+    30 x 20 paths, interleaved path by path so load hits both alike, and the z3 twin (QF_NRA)
+    on the 5 x 3 paths, beside the point z3 engine on them."""
+    out: dict[str, Any] = {}
+
+    def point(case: Case) -> Any:
+        return check_path(case[0], case[1])
+
+    def disc(case: Case) -> Any:
+        return check_path(case[0], case[1], radius=DISC_RADIUS)
+
+    for name, cases in (("free", free), ("colliding", hit)):
+        for case in cases[:3]:
+            point(case), disc(case)
+        timed = time_interleaved({"point": (point, cases), "disc": (disc, cases)}, repeats * 2)
+        p_us, d_us = median_us(timed["point"]), median_us(timed["disc"])
+        ratios = sorted(d / p for d, p in zip(timed["disc"], timed["point"], strict=True))
+        out[f"radius_{name}_30x20_point_median_us"] = p_us
+        out[f"radius_{name}_30x20_disc_median_us"] = d_us
+        out[f"radius_{name}_30x20_ratio_median"] = ratios[len(ratios) // 2]
+        out[f"radius_{name}_30x20_disc_hits"] = statistics.mean(
+            len(disc(c).colliding_pairs()) for c in cases)
+    try:
+        import benchmark.checker.z3_engine  # noqa: F401
+    except ImportError:
+        return out
+    some = list(small[:10])
+
+    def z3_point(case: Case) -> Any:
+        return check_path(case[0], case[1], engine="z3")
+
+    def z3_disc(case: Case) -> Any:
+        return check_path(case[0], case[1], engine="z3", radius=DISC_RADIUS)
+
+    z3_disc(some[0])
+    disc_verdicts: list[Any] = []
+    t_disc = time_each(z3_disc, some, 1, disc_verdicts)
+    t_point = time_each(z3_point, some, 1)
+    pairs = sum(n_pairs(c) for c in some)
+    out["radius_z3_5x3_pairs_per_s"] = pairs / sum(t_disc)
+    out["radius_z3_5x3_median_ms"] = median_us(t_disc) / 1e3
+    out["radius_z3_point_5x3_median_ms"] = median_us(t_point) / 1e3
+    from benchmark.checker.verdict import without_witnesses
+
+    out["radius_z3_disagreements"] = sum(
+        1 for c, v in zip(some, disc_verdicts, strict=True)
+        if without_witnesses(v) != without_witnesses(disc(c)))
+    out["radius_z3_cases"] = len(some)
+    return out
+
+
+def say_radius(say: Callable[..., None], fig: dict[str, Any]) -> bool:
+    """Print the disc robot's figures; returns whether target (e) is met."""
+    say("disc robot (radius 0.1), exact, the same 30 x 20 paths, interleaved path by path:")
+    for name in ("free", "colliding"):
+        say(f"  {name:<10} point {fig[f'radius_{name}_30x20_point_median_us']:8.1f} us, disc "
+            f"{fig[f'radius_{name}_30x20_disc_median_us']:8.1f} us median; disc / point per "
+            f"path, median {fig[f'radius_{name}_30x20_ratio_median']:.2f}x "
+            f"({fig[f'radius_{name}_30x20_disc_hits']:.1f} disc hits per path)")
+    if "radius_z3_5x3_median_ms" in fig:
+        say(f"  z3 twin (QF_NRA, nlsat) on {fig['radius_z3_cases']} 5 x 3 paths: median "
+            f"{fig['radius_z3_5x3_median_ms']:.1f} ms a path "
+            f"({fig['radius_z3_5x3_pairs_per_s']:,.0f} pairs/s; the point z3 engine "
+            f"{fig['radius_z3_point_5x3_median_ms']:.1f} ms); verdict disagreements with the "
+            f"exact engine: {fig['radius_z3_disagreements']}")
+    worst = max(fig["radius_free_30x20_ratio_median"], fig["radius_colliding_30x20_ratio_median"])
+    met = worst <= TARGET_RADIUS_RATIO
+    say(f"  (e) disc check <= {TARGET_RADIUS_RATIO:.0f}x the point check on 30 x 20: "
+        f"{verdict_line(met)} ({worst:.2f}x, the worse of the two)")
+    return met
 
 
 def log(*args: Any) -> None:
@@ -560,9 +637,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "and batch check (fresh processes alternating) with another checkout")
     ap.add_argument("--rounds", type=int, default=3, help="rounds of --against (default 3)")
     ap.add_argument("--serve-cases", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--radius-only", action="store_true",
+                    help="only the disc robot's figures (issue 31), on the same workload")
     args = ap.parse_args(argv)
     if args.serve_cases:
         return serve_cases(args.seed)
+    if args.radius_only:
+        rng = Random(args.seed)
+        random_workload(rng, 200 if args.quick else 1000)  # draws as main() does, in order
+        n = 40 if args.quick else 200
+        free = zigzag_cases(rng, n, collision_free=True)
+        hit = zigzag_cases(rng, n, collision_free=False)
+        small = small_cases(rng, n)
+        fig = radius_figures(free, hit, small, 2 if args.quick else 3)
+        say_radius(print, fig)
+        if args.json:
+            print(json.dumps(fig, indent=2, sort_keys=True))
+        return 0
     if args.against is not None:
         return against(args.against, args.rounds, args.seed)
 
@@ -674,6 +765,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return check_exact(case)
 
     figures["free_30x20_cold_median_us"] = median_us(time_each(cold, free, 1))
+    log("disc robot: the radius check beside the point check, and the z3 twin ...")
+    figures.update(radius_figures(free, hit, small, repeats))
 
     # the paper's encoding
     log(f"z3, paper's encoding (fresh solver per pair) on {n_slow} problems ...")
@@ -823,6 +916,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"vs shipped z3 engine {opt(r_z3, '.0f')}x)")
     say(f"  (d) planner <= {TARGET_PLANNER_MS:.0f} ms median on maze: "
         f"{verdict_line(targets['planner_maze_le_50ms'])} ({opt(planner_ms, '.1f')} ms)")
+    targets["radius_le_3x_point"] = say_radius(say, figures)
     log("batch check: 10,000 lines, --jobs 1 and 2 alternating ...")
     batch = batch_lines_per_s(2_000 if quick else 10_000)
     rate1, load1 = batch[1]
