@@ -184,7 +184,8 @@ def test_problems_list_never_cuts_ids_and_is_tab_separated_when_piped(capsys):
     ids = [line.split("\t")[0] for line in lines[1:]]
     assert "box-boundary" in ids and "diagonal-wall" in ids and "rand-k5-19" in ids
     assert all("…" not in line for line in lines)
-    assert {line.split("\t")[1] for line in lines[1:]} == {"handcrafted", "random", "paper-random"}
+    assert {line.split("\t")[1] for line in lines[1:]} == {"handcrafted", "random", "paper-random",
+                                                           "handcrafted-r", "random-r"}
 
 
 def test_an_all_error_recording_exits_1_stays_incomplete_and_can_be_retried(tmp_path,
