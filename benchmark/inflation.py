@@ -19,12 +19,11 @@ the exact radius checker as well: valid by construction and by check.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import replace
 from fractions import Fraction
 
 from benchmark.errors import PlannerError
-from benchmark.geometry.polygon import Point, Polygon, PolygonError, cross
+from benchmark.geometry.polygon import Point, Polygon, PolygonError, convex_hull, cross
 from benchmark.problems.model import ZERO, Problem
 
 GRID = 1000  # the planner's node grid: vertices are multiples of 1 / GRID
@@ -90,24 +89,6 @@ def _clip(points: list[tuple[float, float]], plane: HalfPlane) -> list[tuple[flo
     return out
 
 
-def _hull(points: Sequence[Point]) -> list[Point]:
-    """Counter-clockwise convex hull without collinear points (monotone chain), exact."""
-    pts = sorted(set(points))
-    if len(pts) < 3:
-        return pts
-    lower: list[Point] = []
-    upper: list[Point] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
-
-
 def _rounded(points: list[tuple[float, float]], outward: bool) -> list[Point]:
     """Each point on the grid, rounded away from (outward) or toward the points' centre."""
     cx = sum(x for x, _ in points) / len(points)
@@ -156,7 +137,7 @@ def grow(polygon: Polygon, radius: Fraction) -> Polygon:
         for plane in _grown_halfplanes(polygon, offset):
             pts = _clip(pts, plane)
         try:
-            grown = Polygon.from_vertices(_hull(_rounded(pts, outward=True)))
+            grown = Polygon.from_vertices(convex_hull(_rounded(pts, outward=True)))
         except PolygonError:
             grown = None
         if grown is not None and contains_grown(grown, polygon, radius):
@@ -180,7 +161,7 @@ def shrink(workspace: Polygon, radius: Fraction) -> Polygon | None:
             if len(pts) < 3:
                 return None
         try:
-            shrunk = Polygon.from_vertices(_hull(_rounded(pts, outward=False)))
+            shrunk = Polygon.from_vertices(convex_hull(_rounded(pts, outward=False)))
         except PolygonError:
             return None
         if inside_shrunk(shrunk, workspace, radius):

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from shapes import map_problem
 
 from benchmark.geometry.numbers import MAX_ABS_COORDINATE, MAX_SIGNIFICANT_DIGITS, format_decimal
-from benchmark.geometry.polygon import Point, Polygon, cross, point_on
+from benchmark.geometry.polygon import Point, Polygon, convex_hull, point_on
 from benchmark.problems.io import problem_from_dict
 from benchmark.problems.model import Problem
 
@@ -51,24 +51,6 @@ def decimals(lo: int, hi: int, places: int = 2) -> st.SearchStrategy[Fraction]:
     """Exact decimals in [lo, hi] with at most `places` decimal places."""
     scale = 10**places
     return st.integers(lo * scale, hi * scale).map(lambda n: Fraction(n, scale))
-
-
-def convex_hull(points: Sequence[Point]) -> list[Point]:
-    """Counter-clockwise hull without collinear points (Andrew's monotone chain), exact."""
-    pts = sorted(set(points))
-    if len(pts) < 3:
-        return pts
-    lower: list[Point] = []
-    upper: list[Point] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
 
 
 @st.composite

@@ -87,25 +87,15 @@ def test_a_disc_map_draws_the_band_and_the_swept_disc_and_a_point_map_does_not()
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 
 
-@pytest.mark.parametrize("run", ["baseline-greedy-all", "smollm2-135m-json-collision-handcrafted"])
-def test_shipped_point_runs_still_replay_byte_for_byte(run, capsys):
-    """Every prompt, hint and image of a shipped point-robot run is re-derived by the replay
-    and must match the recorded exchange byte for byte, and every score its stored one: the
-    disc robot's additions changed nothing for r = 0 (between them these two runs use every
-    hint kind, the image included, and both answer formats)."""
-    from benchmark.cli import main
-
-    folder = ROOT / "cassettes" / run
-    if not folder.is_dir():
-        pytest.skip(f"{folder} is not in this checkout")
-    with pytest.raises(SystemExit) as exc:
-        main(["verify", str(folder)])
-    assert exc.value.code == 0, capsys.readouterr().err
-
-
-@pytest.mark.parametrize("run", ["baseline-oracle-disc-all", "baseline-straight-disc-collision",
-                                 "baseline-greedy-disc-all"])
-def test_the_shipped_disc_runs_verify(run, capsys):
+@pytest.mark.parametrize("run", [
+    # Point robots: every prompt, hint and image is re-derived by the replay and must match
+    # the recorded exchange byte for byte, and every score its stored one, so the disc
+    # robot's additions changed nothing for r = 0 (between them these two runs use every hint
+    # kind, the image included, and both answer formats).
+    "baseline-greedy-all", "smollm2-135m-json-collision-handcrafted",
+    # The disc robot's shipped runs.
+    "baseline-oracle-disc-all", "baseline-straight-disc-collision", "baseline-greedy-disc-all"])
+def test_shipped_runs_replay_byte_for_byte(run, capsys):
     from benchmark.cli import main
 
     folder = ROOT / "cassettes" / run

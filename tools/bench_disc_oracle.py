@@ -28,30 +28,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from benchmark.geometry.polygon import convex_hull  # noqa: E402
 from benchmark.planner import path_length  # noqa: E402
 from benchmark.problems.suites import load_suite  # noqa: E402
 
 Pt = tuple[float, float]
 EPS = 1e-9
-
-
-def _hull(points: list[Pt]) -> list[Pt]:
-    pts = sorted(set(points))
-    if len(pts) < 3:
-        return pts
-
-    def turn(o: Pt, a: Pt, b: Pt) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    def chain(seq: list[Pt]) -> list[Pt]:
-        out: list[Pt] = []
-        for p in seq:
-            while len(out) >= 2 and turn(out[-2], out[-1], p) <= 0:
-                out.pop()
-            out.append(p)
-        return out
-
-    return chain(pts)[:-1] + chain(pts[::-1])[:-1]
 
 
 def disc_polygon(r: float, sides: int, outer: bool) -> list[Pt]:
@@ -62,7 +44,7 @@ def disc_polygon(r: float, sides: int, outer: bool) -> list[Pt]:
 
 
 def minkowski(polygon: list[Pt], shape: list[Pt]) -> list[Pt]:
-    return _hull([(x + dx, y + dy) for x, y in polygon for dx, dy in shape])
+    return convex_hull([(x + dx, y + dy) for x, y in polygon for dx, dy in shape])
 
 
 def shrink(workspace: list[Pt], r: float, sides: int, outer: bool) -> list[tuple[Pt, Pt, float]]:

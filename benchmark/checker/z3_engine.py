@@ -216,18 +216,21 @@ def _confirm_near(on_segment: Point, on_obstacle: Point, t: Fraction, obstacle: 
         raise SolverError(f"z3's pair for {label} and obstacle {o} is not within r of both sets")
 
 
+def _ends(session: _Session, problem: Problem, path: Sequence[Point]) -> tuple[bool, bool]:
+    """Whether the first waypoint is in the start set and the last in the goal set (the
+    centre's condition, for a point and a disc robot alike)."""
+    return (session.point_in(path[0], problem.init, "whether waypoint 0 is in the start set"),
+            session.point_in(path[-1], problem.goal,
+                             f"whether waypoint {len(path) - 1} is in the goal set"))
+
+
 def radius_path_facts(
     problem: Problem, path: Sequence[Point], workspace_check: bool, radius: Fraction, *,
     rlimit: int = RLIMIT
 ) -> PathFacts:
     """The z3 engine's facts for a disc robot of `radius` > 0 (the exact engine's meaning)."""
     session = _RadiusSession(rlimit, radius)
-    starts_in_init = session.point_in(
-        path[0], problem.init, "whether waypoint 0 is in the start set"
-    )
-    ends_in_goal = session.point_in(
-        path[-1], problem.goal, f"whether waypoint {len(path) - 1} is in the goal set"
-    )
+    starts_in_init, ends_in_goal = _ends(session, problem, path)
     if workspace_check:
         inside_ws = [
             session.disc_inside(p, problem.workspace,
@@ -256,12 +259,7 @@ def path_facts(
 ) -> PathFacts:
     """The z3 engine's primitive facts about `path` (same meaning as the exact engine's)."""
     session = _Session(rlimit)
-    starts_in_init = session.point_in(
-        path[0], problem.init, "whether waypoint 0 is in the start set"
-    )
-    ends_in_goal = session.point_in(
-        path[-1], problem.goal, f"whether waypoint {len(path) - 1} is in the goal set"
-    )
+    starts_in_init, ends_in_goal = _ends(session, problem, path)
     if workspace_check:
         inside_ws = [
             session.point_in(p, problem.workspace, f"whether waypoint {i} is in the workspace")

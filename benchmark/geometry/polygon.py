@@ -17,6 +17,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 Point = tuple[Fraction, Fraction]
 
@@ -166,6 +167,27 @@ def _scaled(points: Sequence[Point]) -> list[tuple[int, int]]:
     scale = math.lcm(*(c.denominator for p in points for c in p))
     return [(x.numerator * (scale // x.denominator), y.numerator * (scale // y.denominator))
             for x, y in points]
+
+
+def convex_hull(points: Iterable[Sequence[Any]]) -> list[Any]:
+    """The convex hull, counter-clockwise from the lowest-leftmost point, repeated and collinear
+    points dropped (Andrew's monotone chain). Exact for ints and Fractions; also used on floats
+    where only a drawing or a report needs it, never a verdict. Fewer than 3 distinct points
+    come back sorted, as they are."""
+    pts = sorted({(p[0], p[1]) for p in points})
+    if len(pts) < 3:
+        return pts
+
+    def chain(seq: list[Any]) -> list[Any]:
+        out: list[Any] = []
+        for p in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    return chain(pts)[:-1] + chain(pts[::-1])[:-1]
 
 
 def point_on(a: Point, b: Point, t: Fraction) -> Point:

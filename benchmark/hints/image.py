@@ -57,7 +57,7 @@ from typing import Any
 
 from PIL import Image, ImageDraw
 
-from benchmark.geometry.polygon import Point, Polygon
+from benchmark.geometry.polygon import Point, Polygon, convex_hull
 from benchmark.identity_cache import IdentityCache, by_identity
 from benchmark.limits import MAX_IMAGE_SIDE
 from benchmark.problems.model import Problem
@@ -403,26 +403,6 @@ def _draw_base(problem: Problem, view: View, mapper: _Mapper) -> Image.Image:
     return im
 
 
-def _float_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Convex hull in floats (monotone chain): drawing only, never a verdict."""
-    pts = sorted(set(points))
-    if len(pts) < 3:
-        return pts
-
-    def turn(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    def chain(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
-        out: list[tuple[float, float]] = []
-        for p in seq:
-            while len(out) >= 2 and turn(out[-2], out[-1], p) <= 0:
-                out.pop()
-            out.append(p)
-        return out
-
-    return chain(pts)[:-1] + chain(pts[::-1])[:-1]
-
-
 def _draw_swept(draw: ImageDraw.ImageDraw, view: View, path: Sequence[Point],
                 radius: Fraction) -> None:
     """The area a disc of `radius` sweeps along the path, in pixel space (floats, but only IEEE
@@ -434,7 +414,7 @@ def _draw_swept(draw: ImageDraw.ImageDraw, view: View, path: Sequence[Point],
     centres = [((float(x) - x0) * scale, (y1 - float(y)) * scale) for x, y in path]
     pairs = list(zip(centres, centres[1:], strict=False)) or [(centres[0], centres[0])]
     for (ax, ay), (bx, by) in pairs:
-        hull = _float_hull([(cx + dx, cy + dy) for cx, cy in ((ax, ay), (bx, by))
+        hull = convex_hull([(cx + dx, cy + dy) for cx, cy in ((ax, ay), (bx, by))
                             for dx, dy in ring])
         if len(hull) >= 3:
             draw.polygon([(round(u), round(v)) for u, v in hull], fill=SWEPT)

@@ -31,7 +31,7 @@ from pathlib import Path
 from benchmark.checker import check_path
 from benchmark.errors import BadInputError, PlannerError
 from benchmark.geometry.numbers import format_decimal, round_half_even
-from benchmark.geometry.polygon import Polygon, polygons_intersect
+from benchmark.geometry.polygon import Polygon, convex_hull, polygons_intersect
 from benchmark.planner import Solution, difficulty_record, path_length, solve
 from benchmark.problems.io import problem_from_dict, write_problem
 from benchmark.problems.model import Problem
@@ -87,24 +87,7 @@ def tile_bounds(t: int, g: int) -> tuple[int, int, int, int]:
 
 def strict_hull(points: list[TenthPoint]) -> list[TenthPoint]:
     """Convex hull, CCW from the lowest-leftmost point, collinear and repeated points dropped."""
-    pts = sorted(set(points))
-    if len(pts) < 3:
-        return pts
-
-    def turn(o: TenthPoint, a: TenthPoint, b: TenthPoint) -> int:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    def chain(seq: list[TenthPoint]) -> list[TenthPoint]:
-        out: list[TenthPoint] = []
-        for p in seq:
-            while len(out) >= 2 and turn(out[-2], out[-1], p) <= 0:
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = chain(pts), chain(pts[::-1])
-    return lower[:-1] + upper[:-1]
-
+    return convex_hull(points)
 
 def _square(lo: int, hi: int) -> Polygon:
     return _polygon([(lo, lo), (hi, lo), (hi, hi), (lo, hi)])
