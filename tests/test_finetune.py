@@ -363,7 +363,8 @@ def test_old_run_files_load_and_keep_their_exact_config():
 
     for run_json in sorted((ROOT / "cassettes").glob("*/run.json")):
         config = json.loads(run_json.read_text())["config"]
-        assert "fine_tuned_on" not in config
+        # A run recorded before fine_tuned_on existed has no such key, and a fine-tuned one
+        # has it; either way the config comes back exactly as it was written.
         assert RunConfig.from_json(config).to_json() == config, run_json
 
 
