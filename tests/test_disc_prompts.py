@@ -16,8 +16,8 @@ from PIL import Image
 from strategies import problems
 
 from benchmark.checker import check_path, parse_path
+from benchmark.checker.verdict import clearance_shown
 from benchmark.hints.bundle import build_hints, hints_to_json
-from benchmark.hints.collision import disc_clearance
 from benchmark.hints.free_space import free_space_hint
 from benchmark.hints.image import DISC_PALETTE, PALETTE, render_map
 from benchmark.problems.suites import get_problem
@@ -138,7 +138,7 @@ def test_a_disc_image_draws_band_and_swept_area_and_a_point_image_keeps_its_pale
     (F(1, 10**10), F(1), "0.00001"),  # more places while 4 would show 0
 ])
 def test_disc_clearance_never_prints_the_radius_for_a_near_miss(clearance_sq, radius, expected):
-    assert disc_clearance(clearance_sq, radius) == F(expected)
+    assert clearance_shown(clearance_sq, radius) == F(expected)
 
 
 # --- properties ---------------------------------------------------------------------------

@@ -35,7 +35,7 @@ class ContactHit:
     obstacle: int  # 1-based, as printed
     contact: Point
     # A disc robot's near miss (the segment comes within r without meeting the obstacle): the
-    # clearance, rounded (`disc_clearance`), and `contact` is the segment's closest point.
+    # clearance as words show it (`verdict.clearance_shown`), and `contact` is the segment's closest point.
     # None when the segment meets the obstacle, and always for a point robot.
     clearance: Fraction | None = None
 
@@ -110,16 +110,10 @@ def disc_contact(a: Point, b: Point, obstacle: Polygon, radius: Fraction) -> Con
     near = shortest_point(on_segment, lambda p: abs(p[0] - on_segment[0]) <= _HALF_UNIT
                           and abs(p[1] - on_segment[1]) <= _HALF_UNIT)
     assert near is not None  # the 6-decimal rounding itself is within half a unit
-    return ContactHit(0, near, disc_clearance(clearance_sq, radius))
+    return ContactHit(0, near, clearance_shown(clearance_sq, radius))
 
 
 _HALF_UNIT = Fraction(1, 2 * 10**MAX_DECIMALS)
-
-
-def disc_clearance(clearance_sq: Fraction, radius: Fraction) -> Fraction:
-    """The clearance as the hint prints it (`verdict.clearance_shown`: r for an exact touch,
-    else rounded down, so "passes c ... needs more than r" always has c below r)."""
-    return clearance_shown(clearance_sq, radius)
 
 
 def collision_hint(problem: Problem, path: tuple[Point, ...], verdict: Verdict) -> CollisionHint:
