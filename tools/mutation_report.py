@@ -28,8 +28,8 @@ from collections import Counter, defaultdict
 from importlib import metadata
 from pathlib import Path
 
-VERDICT_MODULES = ("benchmark.checker.exact", "benchmark.checker.verdict", "benchmark.checker.path",
-                   "benchmark.geometry.polygon", "benchmark.geometry.numbers")
+VERDICT_MODULES = ("benchmark.checker.exact", "benchmark.checker.clearance", "benchmark.checker.verdict",
+                   "benchmark.checker.path", "benchmark.geometry.polygon", "benchmark.geometry.numbers")
 HINT_MODULES = ("benchmark.hints.collision", "benchmark.hints.free_space", "benchmark.hints.decimals")
 CAUGHT = {"killed", "timeout"}
 EQUIVALENTS = Path(__file__).with_name("mutation_equivalents.txt")
