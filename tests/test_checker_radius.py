@@ -21,9 +21,10 @@ from shapes import box, make_path, make_problem, map_problem
 from strategies import decimals, paths, problems
 
 from benchmark.checker import check_path
+from benchmark.checker.clearance import pair_clearance
 from benchmark.checker.verdict import segments_of, without_witnesses
 from benchmark.errors import BadInputError, ProblemFileError
-from benchmark.geometry.numbers import sqrt_rounded
+from benchmark.geometry.numbers import sqrt_floor, sqrt_rounded
 from benchmark.geometry.polygon import Point, contains_point
 from benchmark.problems.io import dump_problem, problem_from_dict, problem_to_dict
 from benchmark.problems.model import Problem
@@ -162,6 +163,88 @@ def test_a_start_whose_disc_touches_an_obstacle_has_no_prefix():
     assert check_path(problem, path, radius=F("0.09")).prefix != ()
 
 
+@pytest.mark.parametrize("first, back", [(("2.5", "1.75"), ("2.5", 0)), (("2.5", 0), ("2.5", "1.75"))])
+def test_a_segment_ending_exactly_r_outside_an_edge_touches(first, back):
+    # One end 0.25 below the bottom edge y = 2, right under it, the other farther away: the
+    # edge line alone does not separate the segment from the obstacle by more than r.
+    path = make_path(first, back)
+    for v in verdicts(SQUARE, path, "0.25"):
+        assert v.colliding_pairs() == [(0, 0)]
+    for v in verdicts(SQUARE, path, "0.2499"):
+        assert v.colliding_pairs() == []
+
+
+@pytest.mark.parametrize("corner", [("9.75", "0.5"), ("-9.75", "0.5"), ("0.5", "9.75"),
+                                    ("0.5", "-9.75")])
+def test_a_disc_touching_each_side_of_the_workspace_from_inside_is_inside(corner):
+    start, goal = make_path(("0.5", "0.5"))[0], make_path(("4.5", "4.5"))[0]
+    path = (start, make_path(corner)[0], goal)
+    for v in verdicts(SQUARE, path, "0.25"):
+        assert v.outside_workspace == ()
+    for v in verdicts(SQUARE, path, "0.2501"):
+        assert v.outside_workspace == (1,)
+
+
+# A triangular workspace whose long side lies on 3x + 4y = 60 (unit normal (3, 4) / 5, so a
+# distance to it is a terminating decimal): not axis-aligned, so each edge line is tested.
+TRIANGLE = make_problem([box(2, 2, 3, 3)], workspace=[(0, 0), (20, 0), (0, 15)])
+
+
+@pytest.mark.parametrize("waypoint, inside", [
+    (("10.5", "6.5"), True),    # (60 - 31.5 - 26) / 5 = 0.5 from the long side: a touch
+    (("10.5", "6.6"), False),   # 0.42 from it
+    (("10.5", "6.4"), True),
+    (("0.5", "5"), True),       # 0.5 from the side x = 0
+    (("0.4", "5"), False),
+])
+def test_the_disc_must_stay_inside_a_slanted_workspace(waypoint, inside):
+    path = make_path(("0.75", "0.75"), waypoint, ("4.5", "4.5"))
+    for v in verdicts(TRIANGLE, path, "0.5"):
+        assert (v.outside_workspace == ()) is inside, (waypoint, v.outside_workspace)
+
+
+@pytest.mark.parametrize("obstacle, radius, start, collides", [
+    (box(-3, 0, -2, 1), "2", (0, "0.5"), True),      # exactly r right of the obstacle
+    (box(3, 0, 4, 1), "2", (1, "0.5"), True),        # exactly r left of it
+    (box(0, 3, 1, 4), "2", ("0.5", 1), True),        # exactly r below it
+    (box(0, -4, 1, -3), "3", ("0.5", 0), True),      # exactly r above it
+    (box(-5, -5, 5, 5), "0.1", ("0.5", "0.5"), True),  # deep inside, far from every edge
+    (box(-5, "0.2", 5, 9), "0.1", ("0.5", "0.5"), True),  # inside, 0.3 above its bottom edge
+    (box(2, 2, 3, 3), "1.2", ("0.9", "0.9"), False),  # in the box grown by r, 1.55 away
+])
+def test_the_start_disc_decides_the_first_waypoint(obstacle, radius, start, collides):
+    problem = make_problem([obstacle])
+    path = make_path(start, ("0.5", "-6"), ("-6", "-6"))
+    for v in verdicts(problem, path, radius):
+        assert (v.prefix == ()) is collides, (start, v.prefix)
+
+
+@pytest.mark.parametrize("path", [((1, 2), ("2.5", 2)), (("2.5", 2), (1, 2))])
+def test_a_segment_along_an_edge_touches_with_the_point_engines_witness(path):
+    # It runs along the bottom edge over [2, 2.5]: clearance 0, and the witness is the point
+    # engine's (the overlap's midpoint), whichever side of the segment's line the square is.
+    path = make_path(*path)
+    hit = check_path(SQUARE, path, radius=F("0.1")).collisions[0].hits[0]
+    point_hit = check_path(SQUARE, path).collisions[0].hits[0]
+    assert hit.clearance_sq == 0 and hit.witness == point_hit.witness == (F("2.25"), F(2))
+    assert hit.nearest == hit.witness
+
+
+def test_a_vertex_one_unit_beside_the_segments_line_is_measured_not_met():
+    # The segment (0, 0)-(41, 40) passes the vertex (1, 1) at 1 / sqrt(41^2 + 40^2): 41 * 1 -
+    # 40 * 1 = 1, the smallest non-zero side value at scale 1, and no edge line of the
+    # triangle separates the segment from it, so only the segment's line tells it is clear.
+    # (r = 1 keeps the scale at 1: a radius of 0.1 would scale every side value by 100.)
+    problem = make_problem([[(1, 1), (0, 10), (-5, 5)]])
+    path = make_path((0, 0), (41, 40))
+    hit = check_path(problem, path, radius=F(1)).collisions[0].hits[0]
+    assert hit.clearance_sq == F(1, 41 * 41 + 40 * 40) and hit.nearest == (F(1), F(1))
+    for v in verdicts(problem, path, "0.1"):
+        assert v.colliding_pairs() == [(0, 0)]
+    for v in verdicts(problem, path, "0.0174"):  # sqrt(1/3281) = 0.017458...
+        assert v.colliding_pairs() == []
+
+
 def test_a_negative_radius_is_bad_input():
     with pytest.raises(BadInputError, match=">= 0"):
         check_path(SQUARE, make_path((1, 1)), radius=F(-1, 10))
@@ -228,6 +311,35 @@ CLEARANCE_TABLE = [
     ([(0, 4), (1, 3)], "1", F(1)),                    # the endpoint (1, 3) to the left edge
     ([(0, 4), (1, 3)], "0.99", None),
 ]
+
+
+PAIR_TABLE = [
+    # segment, obstacle, (squared distance, point of the segment, point of the obstacle); where
+    # several pairs are closest, the first candidate in the documented order wins (per vertex
+    # i: vertex i against the segment, then end a, then end b, against edge i -> i+1).
+    ((1, "1.75"), (4, "1.75"), box(2, 2, 3, 3), ("1/16", (2, "1.75"), (2, 2))),  # two vertices
+    (("2.5", "1.75"), ("1.5", "1.75"), box(2, 2, 3, 3), ("1/16", (2, "1.75"), (2, 2))),  # a, edge 0
+    (("1.5", "1.75"), ("2.5", "1.75"), box(2, 2, 3, 3), ("1/16", (2, "1.75"), (2, 2))),  # b, edge 0
+    ((0, 0), (1, 1), [(1, 0), (2, -1), (2, 0)], ("1/2", ("0.5", "0.5"), (1, 0))),  # t = 1 of dd = 2
+    (("1.5", "2.2"), ("1.5", "2.8"), box(2, 2, 3, 3), ("1/4", ("1.5", "2.2"), (2, "2.2"))),
+    (("3.5", "3.5"), ("3.5", "3.5"), box(2, 2, 3, 3), ("1/2", ("3.5", "3.5"), (3, 3))),  # a point
+]
+
+
+@pytest.mark.parametrize("a, b, obstacle, expected", PAIR_TABLE)
+def test_pair_clearance_known_answers(a, b, obstacle, expected):
+    polygon = make_problem([obstacle]).obstacles[0]
+    (pa,), (pb,) = make_path(a), make_path(b)
+    sq, on_segment, on_obstacle = pair_clearance(pa, pb, polygon)
+    want_sq, want_segment, want_obstacle = expected
+    assert sq == F(want_sq)
+    assert on_segment == make_path(want_segment)[0]
+    assert on_obstacle == make_path(want_obstacle)[0]
+
+
+def test_sqrt_floor_of_zero_is_zero():
+    assert sqrt_floor(F(0), 4) == 0 and sqrt_floor(F(1, 10**10), 4) == 0
+    assert sqrt_floor(F(2), 4) == F("1.4142")
 
 
 @pytest.mark.parametrize("points, radius, expected", CLEARANCE_TABLE)

@@ -136,6 +136,7 @@ def test_a_disc_image_draws_band_and_swept_area_and_a_point_image_keeps_its_pale
     (F(1, 2), F(1), "0.7071"),
     (F("0.12349") ** 2, F("0.12349"), "0.12349"),  # a touch at a 5-decimal radius
     (F(1, 10**10), F(1), "0.00001"),  # more places while 4 would show 0
+    (F(1, 10**18), F(1), "0"),  # at most 8 places: below 10^-8 it shows 0
 ])
 def test_disc_clearance_never_prints_the_radius_for_a_near_miss(clearance_sq, radius, expected):
     assert clearance_shown(clearance_sq, radius) == F(expected)

@@ -40,6 +40,7 @@ from benchmark.geometry.numbers import (
 from benchmark.geometry.polygon import (
     PolygonError,
     contains_point,
+    convex_hull,
     cross,
     point_on,
     polygons_intersect,
@@ -178,6 +179,20 @@ def test_round_half_even(value, decimals_, rounded):
 ])
 def test_segment_polygon_interval(a, b, poly, interval):
     assert segment_polygon_interval(point(*a), point(*b), polygon(poly)) == interval
+
+
+@pytest.mark.parametrize("points, hull", [
+    # counter-clockwise from the lowest-leftmost point; inner, repeated and collinear points go
+    ([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1), (1, 0), (2, 2)], [(0, 0), (2, 0), (2, 2), (0, 2)]),
+    ([(3, 1), (0, 0), (4, 4), (1, 3), (2, 2)], [(0, 0), (3, 1), (4, 4), (1, 3)]),
+    # cross products below 1: a test against 0, not 1, keeps every corner
+    ([(F(0), F(0)), (F(1, 2), F(0)), (F(1, 2), F(1, 2)), (F(0), F(1, 2)), (F(1, 4), F(1, 4))],
+     [(0, 0), (F(1, 2), 0), (F(1, 2), F(1, 2)), (0, F(1, 2))]),
+    ([(5, 5), (1, 1)], [(1, 1), (5, 5)]),  # fewer than 3 distinct points: sorted, as they are
+    ([(0, 0), (1, 1), (2, 2)], [(0, 0), (2, 2)]),  # collinear: the two ends
+])
+def test_convex_hull_known_answers(points, hull):
+    assert convex_hull(points) == hull
 
 
 # --- properties -----------------------------------------------------------------------------
