@@ -10,7 +10,8 @@ choice shows (see tests/test_checker_bigints.py for what numpy infers):
   boxes would be float64), touched on every side at exactly r and missed by 1/scale;
 - "far waypoint": a small obstacle and one waypoint beyond int64 in each direction in turn
   (each of the path's four extremes decides alone that the box test needs Python integers),
-  the obstacle placed so that in float64 each of its four touches would round the wrong way;
+  the obstacle placed so that float64 would round its grown box outward (a float path then
+  misses each touch) or inward (a float box then misses it);
 - "beyond 2**64": every grown box beyond 2**64 (int64 cannot hold them at all).
 
 The radius and every coordinate carry a 17-place nudge, so r * scale is odd and beyond 2**53
@@ -62,26 +63,28 @@ def agrees(spec, problem, path: list[Pt]) -> bool:  # type: ignore[no-untyped-de
     return bool(ref.pairs)
 
 
-def rounds_away(low: Fraction, high: Fraction) -> bool:
-    """float64 puts low * scale below its value and high * scale above it."""
+def rounds(low: Fraction, high: Fraction, outward: bool) -> bool:
+    """float64 moves low * scale and high * scale apart (outward) or towards each other."""
     lo, hi = low * 10**K, high * 10**K
-    return float(lo) < lo and float(hi) > hi
+    return (float(lo) < lo and float(hi) > hi) if outward else (float(lo) > lo and float(hi) < hi)
 
 
-def rounding_square() -> list[Pt]:
-    """A unit square near (2, 2), moved by whole units of 1/scale until, on both axes, the far
-    sides of its box grown by r round away from it in float64: a box test done in floats would
-    then skip each of its four touches, whatever side it is on."""
+def rounding_square(outward: bool) -> list[Pt]:
+    """A unit square near (2, 2), moved by whole units of 1/scale until, on both axes, the sides
+    of its box grown by r round outward (or inward) in float64. Outward, a path coordinate at a
+    touch rounds the same way and falls outside the exact box (a box test on a float path skips
+    the touch); inward, the float box itself shrinks past the touch (a test on float boxes
+    skips it)."""
     def shift(axis: int) -> Fraction:
         base = 2 + NUDGE[axis]
         return next(s * UNIT for s in range(1000)
-                    if rounds_away(base + s * UNIT - RADIUS, base + s * UNIT + 1 + RADIUS))
+                    if rounds(base + s * UNIT - RADIUS, base + s * UNIT + 1 + RADIUS, outward))
     x0, y0 = 2 + NUDGE[0] + shift(0), 2 + NUDGE[1] + shift(1)
     return [(x0, y0), (x0 + 1, y0), (x0 + 1, y0 + 1), (x0, y0 + 1)]
 
 
 INIT, GOAL = square(0, 0), square(4, 4)
-ROUNDING = rounding_square()
+ROUNDING = {"outward": rounding_square(True), "inward": rounding_square(False)}
 NEAR = square(2, 2)
 FAR = square(94, 94)  # 94 * 10**17 and up: in [2**63, 2**64) scaled, grown box and all
 WIDE_WORKSPACE = [moved(-200, -200), moved(200, -200), moved(200, 200), moved(-200, 200)]
@@ -92,9 +95,12 @@ def test_the_cases_reach_the_ranges_they_name():
     assert all(1 << 63 <= c * scale < 1 << 64 for p in FAR for c in p)
     assert all(1 << 63 <= (c + s * RADIUS) * scale < 1 << 64 for p in FAR for c in p
                for s in (-1, 1))
-    assert all(abs(c) * scale < 1 << 62 for p in (*NEAR, *ROUNDING) for c in p)
-    (x0, y0), (x1, y1) = ROUNDING[0], ROUNDING[2]
-    assert rounds_away(x0 - RADIUS, x1 + RADIUS) and rounds_away(y0 - RADIUS, y1 + RADIUS)
+    for way, square_ in ROUNDING.items():
+        assert all(abs(c) * scale < 1 << 62 for p in (*NEAR, *square_) for c in p)
+        (x0, y0), (x1, y1) = square_[0], square_[2]
+        outward = way == "outward"
+        assert rounds(x0 - RADIUS, x1 + RADIUS, outward)
+        assert rounds(y0 - RADIUS, y1 + RADIUS, outward)
     assert (RADIUS * scale).denominator == 1 and RADIUS * scale > 1 << 53
 
 
@@ -108,12 +114,13 @@ def test_a_far_obstacle_beside_a_small_one_is_touched_and_missed_exactly(obstacl
         assert not agrees(spec, problem, path), ("1/scale beyond r must be clear", path)
 
 
+@pytest.mark.parametrize("way", ["outward", "inward"])
 @pytest.mark.parametrize("far", [(100, 1), (-100, 1), (1, 100), (1, -100)])
-def test_a_waypoint_beyond_int64_in_each_direction_keeps_the_box_test_exact(far):
-    spec, problem = build(INIT, GOAL, [ROUNDING], workspace=WIDE_WORKSPACE)
+def test_a_waypoint_beyond_int64_in_each_direction_keeps_the_box_test_exact(far, way):
+    spec, problem = build(INIT, GOAL, [ROUNDING[way]], workspace=WIDE_WORKSPACE)
     far_point = moved(*far)
     for gap, touches in ((RADIUS, True), (RADIUS + UNIT, False)):
-        for a, b in side_passes(ROUNDING, gap):
+        for a, b in side_passes(ROUNDING[way], gap):
             agrees(spec, problem, [a, b, far_point])
             # The first segment is the touch or the miss, whatever the second one does.
             verdict = check_path(problem, [a, b, far_point], radius=RADIUS)
