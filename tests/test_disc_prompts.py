@@ -126,6 +126,16 @@ def test_a_disc_image_draws_band_and_swept_area_and_a_point_image_keeps_its_pale
         assert DISC_PALETTE[9] not in {DISC_PALETTE[i] for _, i in im.getcolors()}
 
 
+def test_a_disc_that_fits_nowhere_gets_the_slice_lines_without_points():
+    problem = get_problem("rand-k1-00")  # workspace [-2, 22]^2: 24 wide
+    disc = replace(problem, radius=F(13))
+    hint = free_space_hint(disc, 3)
+    point_lines = free_space_hint(problem, 3).lines
+    assert [line.value for line in hint.lines] == [line.value for line in point_lines]
+    assert any(line.points for line in point_lines)
+    assert all(line.points == () for line in hint.lines)
+
+
 # --- known answers ------------------------------------------------------------------------
 
 @pytest.mark.parametrize("clearance_sq, radius, expected", [
