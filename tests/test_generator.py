@@ -18,7 +18,6 @@ from benchmark.problems.generator import (
     START,
     generate,
     generate_to_dir,
-    strict_hull,
     tile_bounds,
     tiles_per_side,
 )
@@ -151,12 +150,6 @@ def test_ids_names_and_source():
     assert problem.source["prng"] == PRNG_NAME
     assert {k: problem.source[k] for k in ("generator", "seed", "obstacles", "index")} == {
         "generator": "hintbench", "seed": 5, "obstacles": 3, "index": 0}
-
-
-def test_strict_hull_drops_collinear_and_repeated_points():
-    assert strict_hull([(0, 0), (2, 0), (1, 0), (1, 1)]) == [(0, 0), (2, 0), (1, 1)]
-    assert strict_hull([(0, 0), (0, 0), (1, 1), (2, 2)]) == [(0, 0), (2, 2)]
-    assert strict_hull([(1, 1), (0, 0), (1, 0), (0, 1)]) == [(0, 0), (1, 0), (1, 1), (0, 1)]
 
 
 # --- generator: known answers -----------------------------------------------------------------

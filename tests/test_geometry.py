@@ -185,11 +185,18 @@ def test_segment_polygon_interval(a, b, poly, interval):
     # counter-clockwise from the lowest-leftmost point; inner, repeated and collinear points go
     ([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1), (1, 0), (2, 2)], [(0, 0), (2, 0), (2, 2), (0, 2)]),
     ([(3, 1), (0, 0), (4, 4), (1, 3), (2, 2)], [(0, 0), (3, 1), (4, 4), (1, 3)]),
+    # a hexagon: each chain holds three points before a fourth decides a turn
+    ([(3, 1), (0, 0), (4, 0), (1, -1), (1, 1), (3, -1), (2, 0)],
+     [(0, 0), (1, -1), (3, -1), (4, 0), (3, 1), (1, 1)]),
     # cross products below 1: a test against 0, not 1, keeps every corner
     ([(F(0), F(0)), (F(1, 2), F(0)), (F(1, 2), F(1, 2)), (F(0), F(1, 2)), (F(1, 4), F(1, 4))],
      [(0, 0), (F(1, 2), 0), (F(1, 2), F(1, 2)), (0, F(1, 2))]),
     ([(5, 5), (1, 1)], [(1, 1), (5, 5)]),  # fewer than 3 distinct points: sorted, as they are
     ([(0, 0), (1, 1), (2, 2)], [(0, 0), (2, 2)]),  # collinear: the two ends
+    # the generator's tenth-unit integer points
+    ([(0, 0), (2, 0), (1, 0), (1, 1)], [(0, 0), (2, 0), (1, 1)]),
+    ([(0, 0), (0, 0), (1, 1), (2, 2)], [(0, 0), (2, 2)]),
+    ([(1, 1), (0, 0), (1, 0), (0, 1)], [(0, 0), (1, 0), (1, 1), (0, 1)]),
 ])
 def test_convex_hull_known_answers(points, hull):
     assert convex_hull(points) == hull

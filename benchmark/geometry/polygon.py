@@ -181,8 +181,7 @@ def convex_hull(points: Iterable[Sequence[Any]]) -> list[Any]:
     def chain(seq: list[Any]) -> list[Any]:
         out: list[Any] = []
         for p in seq:
-            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
-                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+            while len(out) >= 2 and cross(out[-2], out[-1], p) <= 0:
                 out.pop()
             out.append(p)
         return out

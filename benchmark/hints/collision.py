@@ -35,8 +35,8 @@ class ContactHit:
     obstacle: int  # 1-based, as printed
     contact: Point
     # A disc robot's near miss (the segment comes within r without meeting the obstacle): the
-    # clearance as words show it (`verdict.clearance_shown`), and `contact` is the segment's closest point.
-    # None when the segment meets the obstacle, and always for a point robot.
+    # clearance as words show it (`verdict.clearance_shown`), and `contact` is the segment's
+    # closest point. None when the segment meets the obstacle, and always for a point robot.
     clearance: Fraction | None = None
 
 

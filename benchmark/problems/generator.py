@@ -85,10 +85,6 @@ def tile_bounds(t: int, g: int) -> tuple[int, int, int, int]:
     return x0, x1, y0, y1
 
 
-def strict_hull(points: list[TenthPoint]) -> list[TenthPoint]:
-    """Convex hull, CCW from the lowest-leftmost point, collinear and repeated points dropped."""
-    return convex_hull(points)
-
 def _square(lo: int, hi: int) -> Polygon:
     return _polygon([(lo, lo), (hi, lo), (hi, hi), (lo, hi)])
 
@@ -113,7 +109,7 @@ def draw_quadrilateral(rng: Xoshiro256StarStar, tile: int, g: int,
             x = rng.randint(x0, x1)
             y = rng.randint(y0, y1)
             points.append((x, y))
-        hull = strict_hull(points)
+        hull = convex_hull(points)
         if len(hull) != 4:
             continue
         quad = _polygon(hull)
@@ -267,5 +263,5 @@ def generate_to_dir(obstacles: int, count: int, seed: int, out_dir: str | Path) 
 
 
 __all__ = ["RADII", "draw_endpoints", "generate", "generate_disc", "generate_to_dir",
-           "generate_varied", "strict_hull",
+           "generate_varied",
            "tile_bounds", "tiles_per_side"]
